@@ -1,0 +1,1 @@
+"""planning stage of the pipeline (paper Fig. 1)."""

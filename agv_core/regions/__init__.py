@@ -1,0 +1,1 @@
+"""regions stage of the pipeline (paper Fig. 1)."""

@@ -1,0 +1,1 @@
+"""sensing stage of the pipeline (paper Fig. 1)."""

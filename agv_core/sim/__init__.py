@@ -1,0 +1,1 @@
+"""sim stage of the pipeline (paper Fig. 1)."""

@@ -1,0 +1,171 @@
+"""The 14-DoF plant: integrates the CasADi model with fixed-step RK4 and shifts gears.
+
+One call of the compiled step function advances ``PlantParams.control_period`` (10 ms by default:
+ten 1 ms RK4 steps); Python only runs between calls, for the shift schedule and bookkeeping.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from agv_core.vehicle.plant_model import IDX, N_STATE, OUT, RPM, geometry, step_function
+from agv_core.vehicle.plant_params import PlantParams
+
+WHEELS = ("fl", "fr", "rl", "rr")
+
+
+@dataclass(frozen=True)
+class PlantInputs:
+    """Commands to the plant: road-wheel steering angle [rad], throttle and brake in [0, 1]."""
+
+    steer: float = 0.0
+    throttle: float = 0.0
+    brake: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("steer", "throttle", "brake"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise ValueError(f"PlantInputs.{name} must be finite, got {value!r}")
+        for name in ("throttle", "brake"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(
+                    f"PlantInputs.{name} must be in [0, 1], got {getattr(self, name)!r}"
+                )
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """A snapshot of the plant after a step (safe to hand to other threads)."""
+
+    t: float
+    x: np.ndarray  # the full state vector, read-only, order of plant_model.STATE_NAMES
+    F_z: tuple[float, float, float, float]  # tire loads now [N]
+    F_z_min: tuple[float, float, float, float]  # smallest tire loads during the last step [N]
+    a_x: float
+    a_y: float
+    gear: int
+    engine_torque: float
+    front_offset: float  # CG to front axle [m]
+
+    def __getattr__(self, name: str) -> float:
+        if name in IDX:
+            return float(self.x[IDX[name]])
+        raise AttributeError(name)
+
+    @property
+    def front_x(self) -> float:
+        """x of the front axle centre, the planning point (paper Fig. 5)."""
+        return self.X + self.front_offset * math.cos(self.psi)
+
+    @property
+    def front_y(self) -> float:
+        return self.Y + self.front_offset * math.sin(self.psi)
+
+    @property
+    def V_front(self) -> float:
+        """Lateral speed of the CG as the planning model defines V (body frame)."""
+        return self.v
+
+    @property
+    def engine_rpm(self) -> float:
+        return self.omega_e / RPM
+
+    @property
+    def lifted_off(self) -> bool:
+        """True when a tire lost ground contact (load exactly 0) during the last step."""
+        return min(self.F_z_min) <= 0.0
+
+
+class Plant:
+    """The 14-DoF truck. ``step`` advances one control period with inputs held."""
+
+    def __init__(self, params: PlantParams | None = None) -> None:
+        self.params = params or PlantParams()
+        self._step = step_function(self.params)
+        self._geometry = geometry(self.params)
+        self.reset(0.0, 0.0, 0.0, 0.0)
+
+    def reset(self, front_x: float, front_y: float, psi: float, speed: float) -> PlantState:
+        """Place the truck at rest on its springs with its front axle centre at (x, y)."""
+        for name, value in (
+            ("front_x", front_x),
+            ("front_y", front_y),
+            ("psi", psi),
+            ("speed", speed),
+        ):
+            if not math.isfinite(value):
+                raise ValueError(f"Plant.reset: {name} must be finite, got {value!r}")
+        if speed < 0:
+            raise ValueError(f"Plant.reset: speed must be >= 0, got {speed!r}")
+        p = self.params
+        x = np.zeros(N_STATE)
+        x[IDX["X"]] = front_x - p.vehicle.L_f * math.cos(psi)
+        x[IDX["Y"]] = front_y - p.vehicle.L_f * math.sin(psi)
+        x[IDX["psi"]] = psi
+        x[IDX["u"]] = speed
+        for w in WHEELS:
+            x[IDX[f"omega_{w}"]] = speed / p.tire.radius
+        self._gear = self._gear_for(speed, 0)
+        wheel = speed / p.tire.radius
+        x[IDX["omega_e"]] = max(p.powertrain.idle_rpm * RPM, self._n_total() * wheel / 0.95)
+        self._x = x
+        self._t = 0.0
+        outputs = np.zeros(len(OUT))
+        outputs[:4] = self._geometry.F_z0
+        self._state = self._snapshot(self._geometry.F_z0, outputs)
+        return self._state
+
+    @property
+    def state(self) -> PlantState:
+        return self._state
+
+    def step(self, inputs: PlantInputs) -> PlantState:
+        """Advance one control period (``params.control_period`` seconds)."""
+        x_next, fz_min, outputs = self._step(
+            self._x, [inputs.steer, inputs.throttle, inputs.brake], self._n_total()
+        )
+        self._x = np.asarray(x_next).ravel()
+        if not np.all(np.isfinite(self._x)):
+            raise FloatingPointError(f"plant state is no longer finite at t = {self._t:.3f} s")
+        self._t += self.params.control_period
+        self._gear = self._gear_for(self._x[IDX["u"]], self._gear)
+        self._state = self._snapshot(np.asarray(fz_min).ravel(), np.asarray(outputs).ravel())
+        return self._state
+
+    def run(self, inputs: PlantInputs, duration: float) -> PlantState:
+        """Hold ``inputs`` for ``duration`` seconds (rounded to whole control periods)."""
+        for _ in range(round(duration / self.params.control_period)):
+            self.step(inputs)
+        return self._state
+
+    def _n_total(self) -> float:
+        pt = self.params.powertrain
+        return pt.gear_ratios[self._gear] * pt.final_drive
+
+    def _gear_for(self, speed: float, gear: int) -> int:
+        """Shift schedule on road speed: up at ``upshift_speeds``, down with hysteresis."""
+        pt = self.params.powertrain
+        while gear < len(pt.gear_ratios) - 1 and speed > pt.upshift_speeds[gear]:
+            gear += 1
+        while gear > 0 and speed < pt.upshift_speeds[gear - 1] - pt.downshift_hysteresis:
+            gear -= 1
+        return gear
+
+    def _snapshot(self, fz_min: np.ndarray, outputs: np.ndarray) -> PlantState:
+        x = self._x.copy()
+        x.flags.writeable = False
+        return PlantState(
+            t=self._t,
+            x=x,
+            F_z=tuple(float(f) for f in outputs[:4]),
+            F_z_min=tuple(float(f) for f in fz_min),
+            a_x=float(outputs[OUT["a_x"]]),
+            a_y=float(outputs[OUT["a_y"]]),
+            gear=self._gear,
+            engine_torque=float(outputs[OUT["engine_torque"]]),
+            front_offset=self.params.vehicle.L_f,
+        )

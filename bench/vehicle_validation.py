@@ -1,0 +1,30 @@
+"""Reproduce the paper's plant figures with the 14-DoF plant; print measured against paper.
+
+    python bench/vehicle_validation.py [--json PATH]
+
+What is measured and how: see ``agv_core/vehicle/plant_validation.py``. Targets: top speed
+28-33 m/s; each K within 20 % of the paper; Fz error <= 0.10; envelope error <= 0.20;
+plant_wall_per_sim_s <= 0.02.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from agv_core.vehicle.plant_validation import validate
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="Reproduce the paper's plant figures.")
+    parser.add_argument("--json", type=Path, help="write the measured figures to this file")
+    args = parser.parse_args()
+    report = validate()
+    print(report.table())
+    if args.json:
+        args.json.write_text(json.dumps(report.figures, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
