@@ -21,13 +21,14 @@ from agv_core.vehicle.plant import PlantInputs, PlantState
 
 @dataclass(frozen=True)
 class DriverGains:
-    """PI gains of the speed loop [1/s, 1/s^2], integral clamp [m/s^2], coasting estimate."""
+    """PI gains of the speed loop [1/s, 1/s^2], integral clamp [m/s^2] and the driver's own
+    estimate of rolling resistance and drag (air density times drag area) for coasting."""
 
     k_p: float = 1.2
     k_i: float = 0.4
     integral_limit: float = 1.5
     rolling: float = 0.015
-    rho_CdA: float = 1.2 * 2.6
+    rho_CdA: float = 3.23
 
     def __post_init__(self) -> None:
         require_finite(self)

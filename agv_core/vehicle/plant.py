@@ -1,7 +1,7 @@
 """The 14-DoF plant: integrates the CasADi model with fixed-step RK4 and shifts gears.
 
-One call of the compiled step function advances ``PlantParams.control_period`` (10 ms by default:
-ten 1 ms RK4 steps); Python only runs between calls, for the shift schedule and bookkeeping.
+One call of the compiled step function advances ``PlantParams.control_period`` (20 ms by default:
+twenty 1 ms RK4 steps); Python only runs between calls, for the shift schedule and bookkeeping.
 """
 
 from __future__ import annotations
@@ -73,6 +73,13 @@ class PlantState:
     @property
     def engine_rpm(self) -> float:
         return self.omega_e / RPM
+
+    overturn_angle: float = math.inf
+
+    @property
+    def overturned(self) -> bool:
+        """True once roll or pitch passed the body stop: the truck has rolled over."""
+        return max(abs(self.phi), abs(self.theta)) >= self.overturn_angle
 
     @property
     def lifted_off(self) -> bool:
@@ -168,4 +175,5 @@ class Plant:
             gear=self._gear,
             engine_torque=float(outputs[OUT["engine_torque"]]),
             front_offset=self.params.vehicle.L_f,
+            overturn_angle=self.params.suspension.body_stop,
         )

@@ -100,6 +100,19 @@ def _powertrain(omega_e: Any, omega: list, throttle: Any, n_total: Any, p: Plant
     return T_engine, T_pump, T_wheel, omega_t
 
 
+def _body_stop(angle: Any, rate: Any, p: PlantParams) -> Any:
+    """Moment of the body meeting the ground once it has rolled or pitched past the stop angle.
+
+    The model is not valid there (the truck has overturned); the stop only keeps the state
+    bounded so that a run past the rollover limit ends in a report, not in a tumbling state.
+    """
+    s = p.suspension
+    excess = ca.fmax(0.0, ca.fabs(angle) - s.body_stop)
+    return ca.if_else(
+        excess > 0, -s.k_body_stop * excess * ca.sign(angle) - s.c_body_stop * rate, 0.0
+    )
+
+
 def rhs_and_outputs(xs: Any, us: Any, n_total: Any, p: PlantParams) -> tuple[Any, Any]:
     """State derivative and outputs (tire loads, accelerations, slips, engine torque)."""
     v, s, t, a = p.vehicle, p.suspension, p.tire, p.actuators
@@ -153,11 +166,15 @@ def rhs_and_outputs(xs: Any, us: Any, n_total: Any, p: PlantParams) -> tuple[Any
     m_s, h = g.m_s, s.h_s
     heave = (sum(F_s) - m_s * v.g) / m_s
     roll = (
-        m_s * h * a_y + m_s * v.g * h * ca.sin(phi) + sum(g.y[i] * F_s[i] for i in range(4))
+        m_s * h * a_y
+        + m_s * v.g * h * ca.sin(phi)
+        + sum(g.y[i] * F_s[i] for i in range(4))
+        + _body_stop(phi, p_r, p)
     ) / (s.I_xx + m_s * h * h)
     pitch = (
         -h * (m_s * a_x + F_aero)
         + m_s * v.g * h * ca.sin(theta)
+        + _body_stop(theta, q_r, p)
         - sum(g.x_s[i] * F_s[i] for i in range(4))
     ) / (s.I_yy + m_s * h * h)
     wheel_hop = [(F_z[i] - F_s[i] - s.m_u * v.g) / s.m_u for i in range(4)]
@@ -193,24 +210,28 @@ def step_function(p: PlantParams) -> ca.Function:
     xs = ca.SX.sym("x", N_STATE)
     us = ca.SX.sym("u", len(INPUT_NAMES))
     n_total = ca.SX.sym("n_total")
-    f = ca.Function("f", [xs, us, n_total], list(rhs_and_outputs(xs, us, n_total, p)))
+    derivative, outputs = rhs_and_outputs(xs, us, n_total, p)
+    f = ca.Function("f", [xs, us, n_total], [derivative])
+    loads = ca.Function("loads", [xs], [outputs[:4]])
     h = p.dt
-    x_k = ca.SX.sym("x0", N_STATE)
-    state = x_k
-    fz_min = None
+    state = x0 = ca.SX.sym("x0", N_STATE)
+    fz_min = loads(x0)
     for _ in range(p.substeps):
-        k1 = f(state, us, n_total)[0]
-        k2 = f(state + h / 2 * k1, us, n_total)[0]
-        k3 = f(state + h / 2 * k2, us, n_total)[0]
-        k4 = f(state + h * k3, us, n_total)[0]
+        k1 = f(state, us, n_total)
+        k2 = f(state + h / 2 * k1, us, n_total)
+        k3 = f(state + h / 2 * k2, us, n_total)
+        k4 = f(state + h * k3, us, n_total)
         state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        fz = f(state, us, n_total)[1][:4]
-        fz_min = fz if fz_min is None else ca.fmin(fz_min, fz)
-    outputs = f(state, us, n_total)[1]
+        fz_min = ca.fmin(fz_min, loads(state))
+    out = ca.Function("out", [xs, us, n_total], [outputs])(state, us, n_total)
     return ca.Function(
-        "plant_step", [x_k, us, n_total], [state, fz_min, outputs],
-        ["x", "u", "n_total"], ["x_next", "F_z_min", "outputs"],
-    )  # fmt: skip
+        "plant_step",
+        [x0, us, n_total],
+        [state, fz_min, out],
+        ["x", "u", "n_total"],
+        ["x_next", "F_z_min", "outputs"],
+        {"cse": True},
+    )
 
 
 def output_function(p: PlantParams) -> ca.Function:

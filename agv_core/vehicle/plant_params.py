@@ -17,7 +17,10 @@ from agv_core.vehicle.params import VehicleParams
 
 @dataclass(frozen=True)
 class SuspensionParams:
-    """Per-corner springs and dampers, linear about static equilibrium; roll axes at the ground."""
+    """Per-corner springs and dampers, linear about static equilibrium; roll axes at the ground.
+
+    ``body_stop`` [rad] is the roll or pitch angle past which the truck counts as overturned.
+    """
 
     m_u: float = 75.0
     h_s: float = 1.05
@@ -29,10 +32,15 @@ class SuspensionParams:
     c_r: float = 5500.0
     k_t: float = 2.1e6
     c_t: float = 500.0
+    body_stop: float = math.radians(35.0)
+    k_body_stop: float = 1.0e6
+    c_body_stop: float = 1.0e5
 
     def __post_init__(self) -> None:
         require_finite(self)
-        require_positive(self, "m_u", "h_s", "I_xx", "I_yy", "k_f", "k_r", "c_f", "c_r", "k_t")
+        require_positive(
+            self, "m_u", "h_s", "I_xx", "I_yy", "k_f", "k_r", "c_f", "c_r", "k_t", "body_stop"
+        )
         if self.c_t < 0:
             raise ValueError(f"SuspensionParams.c_t must be >= 0, got {self.c_t!r}")
 
@@ -65,26 +73,32 @@ class CombinedSlipTire:
 class PowertrainParams:
     """Engine map, torque converter, automatic gearbox with its shift schedule, differential.
 
+    The defaults were fitted (``scripts/tune_powertrain.py``) so that full throttle and full
+    brake reproduce the paper's Fig. 11 (top speed 30.4 m/s) and Fig. 12 (the envelope of
+    Eq. 24-25): the paper's truck accelerates less than Chrono's HMMWV engine data (793 N m
+    peak) would make it, so the full-load curve here is flatter and lower (430 N m), with a
+    governor cutting it to zero at 3400 rpm. ``rho_CdA`` is air density times drag area.
+
     Engine torque maps are (rpm, N m) breakpoints; the torque converter's capacity factor K (in
     rad/s per sqrt(N m)) and torque ratio are (speed ratio, value) breakpoints. Drive torque
     is split equally over the four wheels (open differentials).
     """
 
-    engine_rpm: tuple[float, ...] = (0.0, 800.0, 1600.0, 2200.0, 2700.0, 3000.0, 3300.0)
-    engine_torque: tuple[float, ...] = (300.0, 560.0, 793.0, 640.0, 400.0, 330.0, 0.0)
+    engine_rpm: tuple[float, ...] = (0.0, 1000.0, 3000.0, 3200.0, 3400.0)
+    engine_torque: tuple[float, ...] = (322.0, 430.0, 387.0, 258.0, 0.0)
     engine_drag: tuple[float, float] = (25.0, 0.12)
     idle_rpm: float = 700.0
     idle_gain: float = 8.0
     J_engine: float = 0.6
-    tc_speed_ratio: tuple[float, ...] = (0.0, 0.5, 0.8, 0.9, 0.97, 1.0)
-    tc_capacity: tuple[float, ...] = (11.5, 12.0, 13.5, 16.0, 30.0, 60.0)
-    tc_torque_ratio: tuple[float, ...] = (2.1, 1.55, 1.1, 1.0, 1.0, 1.0)
-    gear_ratios: tuple[float, ...] = (2.48, 1.48, 1.0)
-    final_drive: float = 5.0
-    upshift_speeds: tuple[float, ...] = (7.0, 14.0)
+    tc_speed_ratio: tuple[float, ...] = (0.0, 0.64, 0.9, 0.97, 1.0)
+    tc_capacity: tuple[float, ...] = (13.1, 13.1, 17.0, 32.8, 65.5)
+    tc_torque_ratio: tuple[float, ...] = (1.52, 1.0, 1.0, 1.0, 1.0)
+    gear_ratios: tuple[float, ...] = (1.235, 1.0)
+    final_drive: float = 4.88
+    upshift_speeds: tuple[float, ...] = (10.2,)
     downshift_hysteresis: float = 2.0
     efficiency: float = 0.93
-    rho_CdA: float = 1.2 * 2.6
+    rho_CdA: float = 3.23
 
     def __post_init__(self) -> None:
         require_finite(self)
@@ -138,7 +152,7 @@ class PlantParams:
     powertrain: PowertrainParams = field(default_factory=PowertrainParams)
     actuators: ActuatorParams = field(default_factory=ActuatorParams)
     dt: float = 0.001
-    substeps: int = 10
+    substeps: int = 20
 
     def __post_init__(self) -> None:
         require_finite(self)

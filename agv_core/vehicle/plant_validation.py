@@ -43,12 +43,13 @@ def binned_mean(speed: np.ndarray, value: np.ndarray, at: float, half_width: flo
 
 def envelope_error(plant: Plant, vehicle: VehicleParams) -> tuple[float, list[tuple]]:
     throttle = ex.full_throttle(plant, duration=60.0)
-    brake = ex.full_brake(plant, speed=27.0)
+    brake = ex.full_brake(plant, speed=29.5)
     rows, worst = [], 0.0
     for U in ENVELOPE_SPEEDS:
         up, down = a_x_max(U, vehicle.envelope), a_x_min(U, vehicle.envelope)
         got_up = binned_mean(throttle.u, throttle.a_x, U)
-        got_down = binned_mean(brake.u[brake.t > 1.0], brake.a_x[brake.t > 1.0], U)
+        settled = brake.t > 4.0 * plant.params.actuators.tau_brake
+        got_down = binned_mean(brake.u[settled], brake.a_x[settled], U)
         err = max(abs(got_up - up) / abs(up), abs(got_down - down) / abs(down))
         worst = max(worst, err)
         rows.append((U, got_up, up, got_down, down))
