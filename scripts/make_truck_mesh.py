@@ -44,7 +44,7 @@ def _wheel(x: float, y: float) -> trimesh.Trimesh:
 
 
 def truck_parts(v: VehicleParams) -> dict[str, trimesh.Trimesh]:
-    front = v.L_f + 0.9
+    front = v.L_f + v.front_overhang
     rear = front - v.length
     half_track = v.track / 2.0
     parts = {

@@ -64,7 +64,11 @@ class AccelEnvelope:
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """The 3-DoF planning model's truck (paper Eq. 14-25) with the OCP's physical bounds."""
+    """The 3-DoF planning model's truck (paper Eq. 14-25) with the OCP's physical bounds.
+
+    ``front_overhang`` is the body ahead of the front axle; with ``length`` and ``width`` it gives
+    the footprint used for collisions.
+    """
 
     M: float = 2688.7
     I_zz: float = 4110.1
@@ -75,6 +79,7 @@ class VehicleParams:
     K_zyr: float = 1076.0
     width: float = 2.2
     length: float = 4.6
+    front_overhang: float = 0.9
     track: float = 1.82
     g: float = GRAVITY
     delta_max_deg: float = 30.0
@@ -107,6 +112,10 @@ class VehicleParams:
             if getattr(self, name) < 0:
                 raise ValueError(f"VehicleParams.{name} must be >= 0, got {getattr(self, name)!r}")
         require_ordered(self, "U_min", "U_max")
+        if self.front_overhang + self.wheelbase >= self.length:
+            raise ValueError(
+                f"VehicleParams.length ({self.length}) must exceed wheelbase + front_overhang"
+            )
 
     @property
     def wheelbase(self) -> float:
