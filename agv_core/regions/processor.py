@@ -1,0 +1,218 @@
+"""The LIDAR data processor: scan -> safe region (paper section 2, Figs. 2-4).
+
+line simplification -> safety margin -> partition into sub-regions -> feasibility -> sequences.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+
+from agv_core.regions.feasibility import reachable
+from agv_core.regions.margin import erode, fov_wedge, free_polygon
+from agv_core.regions.merge import merge_pieces, pair_openings
+from agv_core.regions.partition import Cell, partition
+from agv_core.regions.sequences import direction_score, rank_sequences
+from agv_core.regions.settings import RegionSettings
+from agv_core.regions.simplify import free_boundary
+from agv_core.regions.types import SafeRegion, SubRegion, readonly
+from agv_core.sensing.lidar import Scan
+
+__all__ = ["process"]
+
+
+def _rotation(heading: float) -> np.ndarray:
+    c, s = np.cos(heading), np.sin(heading)
+    return np.array([[c, -s], [s, c]])
+
+
+def _to_world(points: np.ndarray, sensor: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    return points @ rot.T + sensor
+
+
+def _sub_regions(
+    cells: Sequence[Cell],
+    nb: Sequence[tuple[int, ...]],
+    feasible: Sequence[bool],
+    sensor: np.ndarray,
+    rot: np.ndarray,
+) -> tuple[SubRegion, ...]:
+    """World-frame sub-regions: A x + B y <= C with the normals rotated and offsets shifted."""
+    if not cells:
+        return ()
+    verts = np.concatenate([c.vertices for c in cells])
+    keep = np.concatenate(
+        [
+            np.hypot(*(c.vertices - c.vertices[np.arange(-1, len(c.vertices) - 1)]).T) > 1e-9
+            for c in cells
+        ]
+    )
+    world = _to_world(verts, sensor, rot)
+    normals = np.concatenate([c.normals for c in cells]) @ rot.T
+    offsets = np.concatenate([c.offsets for c in cells]) + normals @ sensor
+    v_split = np.cumsum([len(c.vertices) for c in cells])[:-1]
+    n_split = np.cumsum([len(c.offsets) for c in cells])[:-1]
+    out = []
+    for i, (cell, v, k, n, c) in enumerate(
+        zip(
+            cells,
+            np.split(world, v_split),
+            np.split(keep, v_split),
+            np.split(normals, n_split),
+            np.split(offsets, n_split),
+            strict=True,
+        )
+    ):
+        out.append(
+            SubRegion(
+                index=i,
+                kind="opening" if cell.kind == "opening" else "triangle",
+                vertices=readonly(v[k]),
+                A=readonly(n[:, 0]),
+                B=readonly(n[:, 1]),
+                C=readonly(c),
+                neighbours=nb[i],
+                feasible=bool(feasible[i]),
+            )
+        )
+    return tuple(out)
+
+
+def _contains_angle(cell: Cell, angle: float) -> bool:
+    return any(cell.start - 1e-12 <= a <= cell.stop + 1e-12 for a in (angle, angle + 2 * np.pi))
+
+
+def _first(cells: Sequence[Cell]) -> int | None:
+    """The sub-region the truck is in and facing, else the nearest one straight ahead, else the
+    nearest one."""
+    if not cells:
+        return None
+    ahead = [i for i, c in enumerate(cells) if _contains_angle(c, 0.0)]
+    at_sensor = [i for i in ahead if cells[i].apex]
+    if at_sensor:
+        return min(at_sensor, key=lambda i: abs(0.5 * (cells[i].start + cells[i].stop)))
+    if ahead:
+        return min(ahead, key=lambda i: _near_depth(cells[i], 0.0))
+    return min(range(len(cells)), key=lambda i: float(np.hypot(*cells[i].vertices.T).min()))
+
+
+def _near_depth(cell: Cell, angle: float) -> float:
+    u = np.array([np.cos(angle), np.sin(angle)])
+    n, c = -cell.normals[3], -cell.offsets[3]
+    return float(c / (n @ u))
+
+
+def _goal_direction(
+    goal: Sequence[float] | None, sensor: np.ndarray, rot: np.ndarray
+) -> np.ndarray:
+    if goal is None:
+        return np.array([1.0, 0.0])
+    g = np.asarray(goal, dtype=float).reshape(-1)
+    if g.shape != (2,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"goal: expected finite (x, y), got {goal}")
+    local = (g - sensor) @ rot
+    return local if np.hypot(*local) > 1e-9 else np.array([1.0, 0.0])
+
+
+def _relative_offsets(scan: Scan) -> np.ndarray:
+    """Ray directions relative to the heading; they must sweep the whole field of view."""
+    offsets = np.mod(scan.angles - scan.heading + np.pi, 2.0 * np.pi) - np.pi
+    if scan.params.full_circle:
+        return offsets
+    half, step = np.deg2rad(scan.params.fov_deg) / 2, np.deg2rad(scan.params.resolution_deg)
+    if len(offsets) < 2 or np.any(np.diff(offsets) <= 0.0):
+        raise ValueError("Scan.angles: need two or more rays, counter-clockwise")
+    if offsets[0] > -half + step + 1e-9 or offsets[-1] < half - step - 1e-9:
+        raise ValueError("Scan.angles: the rays must span the field of view")
+    return offsets
+
+
+def _empty(scan: Scan, settings: RegionSettings, radius: float) -> SafeRegion:
+    return SafeRegion((), None, (), (), (), settings.margin, radius, scan.pose)
+
+
+def _feasible(cells: Sequence[Cell], openings: list[int], radius: float) -> list[bool]:
+    """Openings outside the turning circles at this speed; triangles are always True."""
+    feasible = [True] * len(cells)
+    verdicts = reachable([cells[i].vertices for i in openings], radius)
+    for i, ok in zip(openings, verdicts, strict=True):
+        feasible[i] = ok
+    return feasible
+
+
+def _world_rings(
+    safe: shapely.Geometry, fov: float, range_max: float, sensor: np.ndarray, rot: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """Boundary rings of the safe area inside the field of view, in world coordinates."""
+    visible = shapely.intersection(safe, fov_wedge(fov, range_max))
+    if visible.is_empty:
+        return ()
+    rings = shapely.get_rings(shapely.get_parts(visible))
+    return tuple(readonly(_to_world(shapely.get_coordinates(r), sensor, rot)) for r in rings)
+
+
+def process(
+    scan: Scan,
+    settings: RegionSettings | None = None,
+    goal: Sequence[float] | None = None,
+    speed: float = 20.0,
+) -> SafeRegion:
+    """Safe region of one scan: simplified lines, margin, sub-regions and ranked sequences.
+
+    Paper section 2, Figs. 2-4. ``goal`` (world x, y) ranks the sequences by how well their
+    opening points towards it (None: straight ahead); ``speed`` (m/s, 20 in the paper) sets the
+    turning radius that decides which openings are feasible. A scan with no rays, or with no
+    safe area, gives an empty region.
+    """
+    if not isinstance(scan, Scan):
+        raise ValueError(f"scan: expected a Scan, got {type(scan).__name__}")
+    settings = settings or RegionSettings()
+    radius = settings.turning_radius(speed)
+    sensor, rot = np.array([scan.x, scan.y]), _rotation(scan.heading)
+    goal_dir = _goal_direction(goal, sensor, rot)
+    if len(scan.ranges) == 0:
+        return _empty(scan, settings, radius)
+    params = scan.params
+    fov, cyclic = np.deg2rad(params.fov_deg), params.full_circle
+    offsets = _relative_offsets(scan)
+    order = np.argsort(offsets) if cyclic else slice(None)
+    distance = settings.margin + settings.simplify_tol
+    boundary = free_boundary(
+        offsets[order],
+        scan.ranges[order],
+        scan.hit[order],
+        params.range,
+        np.deg2rad(params.resolution_deg),
+        cyclic,
+        settings,
+        range_offset=distance,
+    )
+    safe = erode(free_polygon(boundary.ring, fov, cyclic), distance, settings.mitre_limit)
+    pieces = partition(safe, boundary.chords, 0.0, fov, cyclic)
+    cells, nb = merge_pieces(pieces, settings.merge_loss)
+    cells, nb = pair_openings(cells, nb, np.deg2rad(settings.max_chord_deg))
+    openings = [i for i, c in enumerate(cells) if c.kind == "opening"]
+    feasible = _feasible(cells, openings, radius)
+    first = _first(cells)
+    sequences = rank_sequences(
+        first,
+        nb,
+        openings,
+        feasible,
+        scores=[direction_score(c.bisector, goal_dir) for c in cells],
+        widths=[float(np.hypot(*np.diff(c.far_chain, axis=0).T).sum()) for c in cells],
+        min_width=settings.min_opening_width,
+        max_sequences=int(settings.max_sequences),
+    )
+    return SafeRegion(
+        sub_regions=_sub_regions(cells, nb, feasible, sensor, rot),
+        first=first,
+        lines=tuple(readonly(_to_world(line, sensor, rot)) for line in boundary.lines),
+        margin_lines=_world_rings(safe, fov, params.range, sensor, rot),
+        sequences=sequences,
+        margin=settings.margin,
+        turning_radius=radius,
+        sensor=scan.pose,
+    )

@@ -1,0 +1,99 @@
+"""Settings of the LIDAR data processor (paper section 2), with the truck numbers it needs.
+
+The vehicle numbers are copied here on purpose (HMMWV-like truck, formulation.md section 5) so
+that this package does not depend on ``agv_core.vehicle``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+__all__ = ["RegionSettings"]
+
+
+@dataclass(frozen=True)
+class RegionSettings:
+    """Line simplification, safety margin, partition and sequence settings.
+
+    Truck (formulation.md section 5): ``truck_width``, ``truck_length`` (m; the length is not
+    used here), ``wheelbase`` L and steering limit ``delta_max_deg``; the static rear axle load
+    ``F_zr0``, the tyre lift-off threshold ``F_z_threshold`` (N) and the rear lateral load
+    transfer coefficient ``K_zyr`` (N per m/s^2) give the lift-off lateral acceleration.
+
+    Processor: ``margin_buffer`` (m) is added to half the width: margin = 1.1 + 0.5 = 1.6 m by
+    default; the planner treats the truck as a point, so sub-regions keep this far from the
+    scanned obstacles and their shadow edges; the buffer absorbs tracking error.
+    ``simplify_tol`` (m) is the Douglas-Peucker tolerance (added to the erosion distance).
+    A jump between returns over max(``jump_threshold``, ``jump_factor`` r sin(eps)) starts a new
+    obstacle; within an obstacle, returns more than ``steep_factor`` ray spacings apart are
+    joined by a staircase (see ``simplify``). Range chords lie on a ``max_chord_deg`` grid;
+    ``mitre_limit`` bounds the mitred corners of the margin; ``merge_loss`` is the area
+    fraction a merge of thin pieces may lose.
+    Openings narrower than ``min_opening_width`` (m) at their far side are not sequence targets;
+    at most ``max_sequences`` sequences are returned.
+    """
+
+    truck_width: float = 2.2
+    truck_length: float = 4.6
+    wheelbase: float = 3.302
+    delta_max_deg: float = 30.0
+    F_zr0: float = 12696.0
+    F_z_threshold: float = 1000.0
+    K_zyr: float = 1076.0
+    margin_buffer: float = 0.5
+    simplify_tol: float = 0.15
+    jump_threshold: float = 0.5
+    jump_factor: float = 3.0
+    steep_factor: float = 1.0
+    max_chord_deg: float = 15.0
+    mitre_limit: float = 2.0
+    merge_loss: float = 0.1
+    min_opening_width: float = 2.0
+    max_sequences: int = 3
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not np.isfinite(value):
+                raise ValueError(f"RegionSettings.{f.name}: NaN or infinite")
+        positive = ("truck_width", "truck_length", "wheelbase", "K_zyr", "simplify_tol")
+        for name in positive:
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"RegionSettings.{name}: must be positive")
+        for name in ("margin_buffer", "jump_threshold", "jump_factor", "steep_factor"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"RegionSettings.{name}: must be >= 0")
+        if not 0.0 < self.delta_max_deg < 90.0:
+            raise ValueError("RegionSettings.delta_max_deg: must be in (0, 90)")
+        if not 1.0 <= self.max_chord_deg <= 60.0:
+            raise ValueError("RegionSettings.max_chord_deg: must be in [1, 60]")
+        if not 0.0 <= self.merge_loss < 1.0:
+            raise ValueError("RegionSettings.merge_loss: must be in [0, 1)")
+        if self.mitre_limit < 1.0:
+            raise ValueError("RegionSettings.mitre_limit: must be >= 1")
+        if self.a_y_max <= 0.0:
+            raise ValueError("RegionSettings: F_zr0/2 must exceed F_z_threshold")
+        if int(self.max_sequences) != self.max_sequences or self.max_sequences < 0:
+            raise ValueError("RegionSettings.max_sequences: must be a non-negative integer")
+
+    @property
+    def margin(self) -> float:
+        """Safety margin (m): half the truck's width plus the buffer."""
+        return 0.5 * self.truck_width + self.margin_buffer
+
+    @property
+    def a_y_max(self) -> float:
+        """Lateral acceleration (m/s^2) at which a rear tyre lifts off: (F_zr0/2 - F_z,th)/K_zyr.
+
+        From the rear tyre load F_zr0/2 - K_zyr a_y >= F_z,threshold (paper Eq. 23 at a_x = 0).
+        """
+        return (0.5 * self.F_zr0 - self.F_z_threshold) / self.K_zyr
+
+    def turning_radius(self, speed: float) -> float:
+        """Smallest turning radius (m) at ``speed``: max(L/tan(delta_max), U^2/a_y,max)."""
+        if not np.isfinite(speed) or speed < 0.0:
+            raise ValueError(f"speed: must be a finite number >= 0, got {speed}")
+        geometric = self.wheelbase / np.tan(np.deg2rad(self.delta_max_deg))
+        return float(max(geometric, speed**2 / self.a_y_max))

@@ -1,0 +1,229 @@
+"""Line simplification of the scanned obstacle boundary (paper section 2, Fig. 2b).
+
+The returns are turned into a conservative boundary of the seen free space, in the sensor frame
+(x along the heading, y to the left), and then simplified with Douglas-Peucker:
+
+1. A corner of 90 deg or blunter between two rays comes at most half a ray spacing
+   (w = r sin(eps)) nearer than the nearer of their returns. Within a run (below) the surface is
+   taken as straight between neighbouring returns that differ by at most k = ``steep_factor``
+   ray spacings, so every return is pulled towards the sensor by (1/2 + k) w: the straight line
+   between two pulled returns then stays nearer than any such corner. Between steeper
+   neighbours (a grazing face, or a corner or jump the rays cannot resolve) the free depth is
+   the nearer return: a "staircase" point on the farther ray.
+2. A jump between neighbouring returns larger than max(jump_threshold, jump_factor r sin(eps))
+   starts a new obstacle run. Across a jump (and next to a ray with no hit) the nearer
+   obstacle may reach up to the next ray and its silhouette corner may come nearer than its
+   return: the staircase point goes one ray spacing (r sin(eps)) nearer still, which covers
+   silhouette faces up to 45 deg from square to the ray. The edge from it out to the farther
+   return is a shadow edge.
+3. Each run is simplified on its own by Douglas-Peucker with tolerance ``simplify_tol``, so the
+   simplified line stays within that tolerance of the returns.
+4. Rays with no hit lie on the range; their arc is replaced by chords between grid angles
+   k ``max_chord_deg`` from the heading (ends of a gap are kept; no chord under 0.3 of a step),
+   at the range pulled in by half a ray spacing (a corner of 90 deg or blunter between two
+   rays that saw nothing reaches no farther in); this keeps the free space inside the range.
+   The margin is not taken from the range: the world beyond it is unknown anyway, and the plan
+   is redone every 0.5 s, long before its end is reached (paper Eq. 12 only keeps the end
+   point within the range).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from agv_core.regions.settings import RegionSettings
+
+__all__ = ["Boundary", "free_boundary"]
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """The simplified boundary of the seen free space, in the sensor frame.
+
+    ``ring`` runs counter-clockwise around the sensor (from the right end of the field of view
+    to its left end, or all around for a full circle). ``lines`` are the simplified obstacle runs
+    (polylines, a subset of ``ring``). ``chords`` are (n, 2, 2) range chords.
+    """
+
+    ring: np.ndarray
+    lines: tuple[np.ndarray, ...]
+    chords: np.ndarray
+
+
+def _polar(angle: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    return np.column_stack([depth * np.cos(angle), depth * np.sin(angle)])
+
+
+def _run_labels(depth: np.ndarray, hit: np.ndarray, cyclic: bool, thr: np.ndarray) -> np.ndarray:
+    """Label maximal runs of rays: no-hit runs, and hit runs without a jump inside."""
+    nxt = np.roll(np.arange(len(depth)), -1)
+    brk = (hit != hit[nxt]) | (hit & (np.abs(depth - depth[nxt]) > thr))
+    if not cyclic:
+        brk[-1] = True
+    labels = np.concatenate([[0], np.cumsum(brk[:-1])])
+    if cyclic and not brk[-1] and brk.any():
+        labels[labels == labels[-1]] = 0
+    return labels
+
+
+def _remove_peeks(depth: np.ndarray, cyclic: bool) -> np.ndarray:
+    """A single ray farther than both neighbours adds only a zero-width spike: cut it back."""
+    if len(depth) < 3:
+        return depth
+    prev, nxt = np.roll(depth, 1), np.roll(depth, -1)
+    peak = (depth > prev) & (depth > nxt)
+    if not cyclic:
+        peak[[0, -1]] = False
+    return np.where(peak, np.maximum(prev, nxt), depth)
+
+
+def _staircase(
+    angle: np.ndarray,
+    depth: np.ndarray,
+    labels: np.ndarray,
+    cyclic: bool,
+    resolution: float,
+    steep: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Between runs, and between returns of a run that differ by more than ``steep`` ray
+    spacings, add a point on the farther ray a ray spacing nearer than the nearer return."""
+    n = len(depth)
+    nxt = np.roll(np.arange(n), -1)
+    nearer_is_next = depth[nxt] < depth
+    q_angle = np.where(nearer_is_next, angle, angle[nxt])
+    if cyclic:
+        q_angle = np.where(q_angle < angle, q_angle + 2.0 * np.pi, q_angle)
+    q_depth = np.minimum(depth, depth[nxt])
+    spacing = q_depth * np.sin(resolution)
+    between_runs = labels != labels[nxt]
+    q_depth = np.where(between_runs, q_depth - spacing, q_depth)
+    q_label = np.where(nearer_is_next, labels[nxt], labels)
+    q_valid = between_runs | (np.abs(depth - depth[nxt]) > steep * spacing)
+    if not cyclic:
+        q_valid[-1] = False
+    a = np.column_stack([angle, q_angle]).ravel()
+    d = np.column_stack([depth, q_depth]).ravel()
+    lab = np.column_stack([labels, q_label]).ravel()
+    keep = np.column_stack([np.ones(n, bool), q_valid]).ravel()
+    return a[keep], d[keep], lab[keep]
+
+
+def _chord_angles(a0: float, a1: float, step: float) -> np.ndarray:
+    """End angles a0, a1 and grid angles k step in between, no piece under 0.3 step."""
+    grid = np.arange(np.ceil(a0 / step), np.floor(a1 / step) + 1) * step
+    grid = grid[(grid - a0 >= 0.3 * step) & (a1 - grid >= 0.3 * step)]
+    return np.concatenate([[a0], grid, [a1]])
+
+
+def _blocks(labels: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of each maximal block of equal labels."""
+    change = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    starts = np.concatenate([[0], change])
+    stops = np.concatenate([change, [len(labels)]])
+    return list(zip(starts.tolist(), stops.tolist(), strict=True))
+
+
+def _simplify_runs(points: list[np.ndarray], tol: float) -> list[np.ndarray]:
+    """Douglas-Peucker (GEOS, end points kept) of every polyline with two or more points."""
+    multi = [i for i, p in enumerate(points) if len(p) >= 2]
+    out = list(points)
+    if multi:
+        coords = np.concatenate([points[i] for i in multi])
+        index = np.repeat(np.arange(len(multi)), [len(points[i]) for i in multi])
+        simple = shapely.simplify(
+            shapely.linestrings(coords, indices=index), tol, preserve_topology=False
+        )
+        xy, which = shapely.get_coordinates(simple, return_index=True)
+        for k, part in enumerate(np.split(xy, np.flatnonzero(np.diff(which)) + 1)):
+            out[multi[k]] = part
+    return out
+
+
+def _pushed_out(angles: np.ndarray, radius: float, offset: float, closed: bool) -> np.ndarray:
+    """Ring vertices for the chords between ``angles`` at ``radius``, moved out by ``offset``.
+
+    Each chord line moves out along its bisector; vertices are where neighbouring lines meet
+    (and, for an open arc, where the end lines meet the end rays). Eroding by ``offset`` then
+    brings the chords back exactly.
+    """
+    if len(angles) < 2:
+        return _polar(angles, np.full(1, radius + offset))
+    half = 0.5 * np.diff(angles)
+    mid = angles[:-1] + half
+    nx, ny = np.cos(mid), np.sin(mid)
+    c = radius * np.cos(half) + offset
+    if closed:
+        nx, ny, c = np.append(nx, nx[0]), np.append(ny, ny[0]), np.append(c, c[0])
+    det = nx[:-1] * ny[1:] - ny[:-1] * nx[1:]
+    joints = (
+        np.column_stack([c[:-1] * ny[1:] - c[1:] * ny[:-1], nx[:-1] * c[1:] - nx[1:] * c[:-1]])
+        / det[:, None]
+    )
+    if closed:
+        return np.roll(joints, 1, axis=0)
+    ends = _polar(angles[[0, -1]], c[[0, -1]] / np.cos(half[[0, -1]]))
+    return np.vstack([ends[:1], joints, ends[1:]])
+
+
+def free_boundary(
+    offsets: np.ndarray,
+    ranges: np.ndarray,
+    hit: np.ndarray,
+    range_max: float,
+    resolution: float,
+    cyclic: bool,
+    settings: RegionSettings,
+    range_offset: float = 0.0,
+) -> Boundary:
+    """Simplified boundary of the seen free space from one scan (sensor frame, see module doc).
+
+    The ring carries the range chords moved out by ``range_offset`` (the erosion distance, so
+    that the margin is not taken from the range); ``chords`` are the chords themselves.
+    """
+    pull = (0.5 + settings.steep_factor) * np.sin(resolution)
+    depth = np.where(hit, ranges * (1.0 - pull), range_max)
+    depth = _remove_peeks(depth, cyclic)
+    hit = depth < range_max
+    thr = np.maximum(
+        settings.jump_threshold,
+        settings.jump_factor * np.minimum(depth, np.roll(depth, -1)) * np.sin(resolution),
+    )
+    labels = _run_labels(depth, hit, cyclic, thr)
+    a, d, lab = _staircase(offsets, depth, labels, cyclic, resolution, settings.steep_factor)
+    is_hit = d < range_max
+    if cyclic and len(lab) > 1:
+        change = np.flatnonzero((lab != np.roll(lab, 1)) | (is_hit != np.roll(is_hit, 1)))
+        if len(change):
+            shift = change[0]
+            a = np.concatenate([a[shift:], a[:shift] + 2.0 * np.pi])
+            d, lab, is_hit = (np.roll(v, -shift) for v in (d, lab, is_hit))
+    step = np.deg2rad(settings.max_chord_deg)
+    reach = range_max * (1.0 - np.tan(0.5 * resolution))  # pulled in like the returns
+    if cyclic and len(d) and not is_hit.any():
+        grid = _chord_angles(a[0], a[0] + 2.0 * np.pi, step)
+        arc = _polar(grid[:-1], np.full(1, reach))
+        ring = _pushed_out(grid, reach, range_offset, closed=True)
+        return Boundary(ring, (), np.stack([arc, np.roll(arc, -1, axis=0)], axis=1))
+    block_key = lab * 2 + is_hit
+    pieces: list[np.ndarray] = []
+    run_index: list[int] = []
+    chords: list[np.ndarray] = []
+    for start, stop in _blocks(block_key):
+        if is_hit[start]:
+            run_index.append(len(pieces))
+            pieces.append(_polar(a[start:stop], d[start:stop]))
+        else:
+            grid = _chord_angles(a[start], a[stop - 1], step)
+            arc = _polar(grid, np.full(1, reach))
+            chords.append(np.stack([arc[:-1], arc[1:]], axis=1))
+            pieces.append(_pushed_out(grid, reach, range_offset, closed=False))
+    simple = _simplify_runs([pieces[i] for i in run_index], settings.simplify_tol)
+    for i, line in zip(run_index, simple, strict=True):
+        pieces[i] = line
+    ring = np.concatenate(pieces) if pieces else np.empty((0, 2))
+    all_chords = np.concatenate(chords) if chords else np.empty((0, 2, 2))
+    all_chords = all_chords[np.hypot(*(all_chords[:, 1] - all_chords[:, 0]).T) > 1e-9]
+    return Boundary(ring, tuple(pieces[i] for i in run_index), all_chords)

@@ -1,0 +1,115 @@
+"""Random obstacle fields and an independent (shapely) visibility model for the region tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+import shapely.affinity
+from shapely.geometry import LineString, Point, Polygon
+
+from agv_core.sensing import box, circle, polygon
+
+
+def _placed(local: np.ndarray, centre: np.ndarray, angle: float) -> Polygon:
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    return polygon(local @ rot.T + centre)
+
+
+def random_obstacle(rng: np.random.Generator, centre: np.ndarray) -> Polygon:
+    """A box, circle, regular polygon (>= 4 sides), L or U: every convex corner >= 90 deg."""
+    kind = rng.integers(5)
+    size = rng.uniform(1.0, 12.0)
+    angle = rng.uniform(0, 2 * np.pi)
+    if kind == 0:
+        return box(centre, size, rng.uniform(0.5, 1.0) * size, angle)
+    if kind == 1:
+        return circle(centre, 0.5 * size, n=int(rng.integers(12, 33)))
+    if kind == 2:
+        k = int(rng.integers(4, 9))
+        phi = angle + np.arange(k) * 2 * np.pi / k
+        return polygon(centre + 0.5 * size * np.column_stack([np.cos(phi), np.sin(phi)]))
+    t = rng.uniform(0.2, 0.4) * size
+    if kind == 3:
+        local = np.array([[0, 0], [size, 0], [size, t], [t, t], [t, size], [0, size]])
+    else:
+        local = np.array(
+            [
+                [0, 0],
+                [size, 0],
+                [size, size],
+                [size - t, size],
+                [size - t, t],
+                [t, t],
+                [t, size],
+                [0, size],
+            ]
+        )
+    return _placed(local - 0.5 * size, centre, angle)
+
+
+def random_field(
+    seed: int,
+    n: int,
+    pose: tuple[float, float, float],
+    spread: float = 110.0,
+    clearance: float = 3.0,
+) -> list[Polygon]:
+    """``n`` obstacles within ``spread`` of the pose (some cross the range), none on the sensor."""
+    rng = np.random.default_rng(seed)
+    sensor = Point(pose[0], pose[1])
+    out: list[Polygon] = []
+    while len(out) < n:
+        r = spread * np.sqrt(rng.uniform(0.0, 1.0))
+        a = rng.uniform(0, 2 * np.pi)
+        obs = random_obstacle(rng, np.array([pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)]))
+        if obs.distance(sensor) > clearance:
+            out.append(obs)
+    return out
+
+
+def visible_area(
+    pose: tuple[float, float, float],
+    obstacles: list[Polygon],
+    r_max: float,
+    fov: float,
+    n_rays: int = 3601,
+) -> Polygon:
+    """Area seen from the sensor within range and field of view, by dense shapely ray casting."""
+    x, y, h = pose
+    a = h + np.linspace(-fov / 2, fov / 2, n_rays)
+    ends = np.column_stack([x + r_max * np.cos(a), y + r_max * np.sin(a)])
+    rays = shapely.linestrings(np.stack([np.broadcast_to([x, y], ends.shape), ends], axis=1))
+    depth = np.full(n_rays, r_max)
+    if obstacles:
+        hits = shapely.intersection(rays, shapely.union_all(obstacles))
+        has = ~shapely.is_empty(hits)
+        depth[has] = shapely.distance(Point(x, y), hits[has])
+    pts = np.column_stack([x + depth * np.cos(a), y + depth * np.sin(a)])
+    return shapely.make_valid(Polygon(np.vstack([[x, y], pts]))).buffer(0)
+
+
+def crosses_obstacle(
+    sensor: tuple[float, float], point: np.ndarray, obstacles: list[Polygon]
+) -> bool:
+    seg = LineString([sensor, tuple(point)])
+    return any(seg.crosses(o) or seg.within(o) for o in obstacles)
+
+
+def arc_wall(r_in: float, r_out: float, a0_deg: float, a1_deg: float, n: int = 48) -> Polygon:
+    """An annular sector around the origin (sensor frame), from angle a0 to a1 (deg)."""
+    a = np.deg2rad(np.linspace(a0_deg, a1_deg, n))
+    outer = r_out * np.column_stack([np.cos(a), np.sin(a)])
+    inner = r_in * np.column_stack([np.cos(a[::-1]), np.sin(a[::-1])])
+    return polygon(np.vstack([outer, inner]))
+
+
+def to_world(polys: list[Polygon], pose: tuple[float, float, float]) -> list[Polygon]:
+    """Move polygons given in the sensor frame (x ahead, y left) to the world at ``pose``."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    return [shapely.affinity.affine_transform(p, [c, -s, s, c, pose[0], pose[1]]) for p in polys]
+
+
+def local_angle(point: np.ndarray, pose: tuple[float, float, float]) -> float:
+    """Angle (deg) of a world point seen from the pose, relative to its heading."""
+    d = np.asarray(point) - np.asarray(pose[:2])
+    return float(np.degrees(np.mod(np.arctan2(d[1], d[0]) - pose[2] + np.pi, 2 * np.pi) - np.pi))
