@@ -1,0 +1,158 @@
+"""Running IPOPT solves: in this process, or spread over persistent worker processes.
+
+A ``SolveJob`` is everything one OCP solve needs (solver key and numeric arguments); running it
+never raises. Threads would not help: IPOPT serialises its MUMPS calls behind a global lock
+(solver-notes.md), so the parallel executor uses processes, each with its own solver cache.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agv_core.planning.solver_cache import SolverCache, SolverKey
+from agv_core.vehicle.params import VehicleParams
+
+SKIPPED = "Skipped_Step_Time_Cap"
+
+
+@dataclass(frozen=True)
+class SolveJob:
+    key: SolverKey
+    args: dict[str, np.ndarray] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    status: str
+    iterations: int
+    solve_time_s: float
+    x: np.ndarray | None = field(default=None, repr=False)
+    f: float = float("inf")
+    lam_x: np.ndarray | None = field(default=None, repr=False)
+    lam_g: np.ndarray | None = field(default=None, repr=False)
+    built: int = 0
+    g: np.ndarray | None = field(default=None, repr=False)
+
+
+def run_job(cache: SolverCache, job: SolveJob) -> SolveResult:
+    """Solve one OCP; an exception becomes a result with status "Error: ..."."""
+    builds = cache.builds
+    t0 = time.perf_counter()
+    try:
+        solver = cache.solver(job.key)
+        t0 = time.perf_counter()
+        out = solver(**job.args)
+        elapsed = time.perf_counter() - t0
+        stats = solver.stats()
+        return SolveResult(
+            str(stats.get("return_status", "unknown")),
+            int(stats.get("iter_count", 0)),
+            elapsed,
+            np.asarray(out["x"]).ravel(),
+            float(out["f"]),
+            np.asarray(out["lam_x"]).ravel(),
+            np.asarray(out["lam_g"]).ravel(),
+            cache.builds - builds,
+            np.asarray(out["g"]).ravel(),
+        )
+    except Exception as error:  # a failed solve must never stop the loop
+        return SolveResult(f"Error: {error}", 0, time.perf_counter() - t0, built=0)
+
+
+def _skipped() -> SolveResult:
+    return SolveResult(SKIPPED, 0, 0.0)
+
+
+class SerialExecutor:
+    """Solves one job after the other in this process; skips a job whose time cap would end
+    past the step budget."""
+
+    def __init__(self, cache: SolverCache) -> None:
+        self.cache = cache
+
+    def run(self, jobs: list[SolveJob], budget_s: float) -> list[SolveResult]:
+        return _run_within(self.cache, jobs, budget_s)
+
+    def build(self, keys: list[SolverKey]) -> int:
+        """Build the solvers of ``keys`` now; returns how many were new."""
+        before = self.cache.builds
+        for key in keys:
+            self.cache.solver(key)
+        return self.cache.builds - before
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def _run_within(cache: SolverCache, jobs: list[SolveJob], budget_s: float) -> list:
+    """Run the jobs in order, skipping one whose time cap would overrun the budget."""
+    deadline = time.monotonic() + budget_s
+    out = []
+    for job in jobs:
+        if time.monotonic() + job.key.max_wall_time > deadline:
+            out.append(_skipped())
+        else:
+            out.append(run_job(cache, job))
+    return out
+
+
+def _worker(vehicle: VehicleParams, conn: Any) -> None:
+    cache = SolverCache(vehicle)
+    while True:
+        message = conn.recv()
+        if message is None:
+            return
+        if message[0] == "build":
+            before = cache.builds
+            for key in message[1]:
+                cache.solver(key)
+            conn.send(cache.builds - before)
+        else:
+            conn.send(_run_within(cache, *message[1:]))
+
+
+class ProcessExecutor:
+    """Persistent worker processes (spawned), jobs dealt out round-robin, results in order."""
+
+    def __init__(self, vehicle: VehicleParams, workers: int = 2) -> None:
+        context = mp.get_context("spawn")
+        self._conns = []
+        self._procs = []
+        for _ in range(workers):
+            parent, child = context.Pipe()
+            proc = context.Process(target=_worker, args=(vehicle, child), daemon=True)
+            proc.start()
+            self._conns.append(parent)
+            self._procs.append(proc)
+
+    def run(self, jobs: list[SolveJob], budget_s: float) -> list[SolveResult]:
+        n = len(self._conns)
+        shares = [jobs[i::n] for i in range(n)]
+        for conn, share in zip(self._conns, shares, strict=True):
+            if share:
+                conn.send(("solve", share, budget_s))
+        answers = [
+            conn.recv() if share else [] for conn, share in zip(self._conns, shares, strict=True)
+        ]
+        results: list[SolveResult] = [_skipped()] * len(jobs)
+        for i, answer in enumerate(answers):
+            for k, result in enumerate(answer):
+                results[i + k * n] = result
+        return results
+
+    def build(self, keys: list[SolverKey]) -> int:
+        """Build the solvers of ``keys`` in every worker; returns how many were new in all."""
+        for conn in self._conns:
+            conn.send(("build", keys))
+        return sum(conn.recv() for conn in self._conns)
+
+    def close(self) -> None:
+        for conn in self._conns:
+            conn.send(None)
+        for proc in self._procs:
+            proc.join(timeout=5)

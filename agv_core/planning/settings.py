@@ -1,0 +1,190 @@
+"""Cost weights and planner settings (paper Eq. 11-13, 26-31; formulation.md section 5 defaults).
+
+Every field that the OCP sees as an NLP parameter (the weights, U_threshold, R_lidar) can change
+between solves without rebuilding a solver; the shape fields (nodes, intervals, padded line count,
+IPOPT options) select a cached solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from agv_core.vehicle.checks import require_finite, require_ordered, require_positive
+
+Mode = Literal["variable", "constant"]
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Relative weights of the cost, paper Eq. (26) and (29)-(31).
+
+    ``w_goal`` multiplies s_T/s_0 (1 in the paper); ``a``, ``b`` shape the tanh lift-off penalty
+    of I1 (Eq. 29); ``w_delta``, ``w_s``, ``w_J`` are the inner weights of I3 (Eq. 31).
+    ``w_slack`` is not in the paper: the L1 penalty per metre of sub-region violation at a state
+    node (the sub-region inequalities are soft, see docs/planner.md).
+    """
+
+    w_goal: float = 1.0
+    w_psi: float = 0.01
+    w_t: float = 0.05
+    w_I1: float = 0.1
+    w_I2: float = 1e-5
+    w_I3: float = 1.0
+    w_delta: float = 0.1
+    w_s: float = 1.0
+    w_J: float = 0.01
+    a: float = 1300.0
+    b: float = 100.0
+    w_slack: float = 100.0
+
+    def __post_init__(self) -> None:
+        require_finite(self)
+        require_positive(self, "b")
+        for name in ("w_goal", "w_psi", "w_t", "w_I1", "w_I2", "w_I3", "w_delta", "w_s", "w_J"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"Weights.{name} must be >= 0, got {getattr(self, name)!r}")
+        require_positive(self, "w_slack")
+
+    def as_tuple(self) -> tuple[float, ...]:
+        return tuple(getattr(self, name) for name in WEIGHT_NAMES)
+
+
+WEIGHT_NAMES = (
+    "w_goal", "w_psi", "w_t", "w_I1", "w_I2", "w_I3", "w_delta", "w_s", "w_J", "a", "b", "w_slack",
+)  # fmt: skip
+
+
+def default_ipopt_options() -> dict[str, object]:
+    """IPOPT options kept after the tuning in docs/planner.md."""
+    return {
+        "tol": 1e-4,
+        "acceptable_tol": 1e-2,
+        "acceptable_iter": 5,
+        "constr_viol_tol": 1e-4,
+        "max_iter": 300,
+        "linear_solver": "mumps",
+        "mu_strategy": "monotone",
+        "print_level": 0,
+        "sb": "yes",
+    }
+
+
+def default_warm_options() -> dict[str, object]:
+    """IPOPT options added to a warm-started solve (solver-notes.md)."""
+    return {
+        "warm_start_init_point": "yes",
+        "mu_init": 1e-5,
+        "warm_start_bound_push": 1e-6,
+        "warm_start_slack_bound_push": 1e-6,
+        "warm_start_mult_bound_push": 1e-6,
+    }
+
+
+INTEGER_FIELDS = ("intervals", "degree", "max_lines", "samples", "max_total_nodes", "max_phases")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """What the planner solves and how (paper Eq. 11-13; Section 4 for R_lidar and t_exec).
+
+    - ``mode``: "variable" (the paper: speed and steering) or "constant" (U fixed at its initial
+      value, a_x = J_x = 0, steering only: the authors' earlier algorithm).
+    - ``U_threshold``: terminal speed bound, Eq. (11). ``R_lidar``: terminal range, Eq. (12).
+    - ``T_p_min``, ``T_p_max``: horizon bounds, Eq. (13). The floor actually used at a step
+      follows the stopping distance and the LIDAR range (``horizon_floor``): with the paper's
+      weights the horizon sits on its floor whenever w_t s_0 > U, and a horizon that collapsed
+      to a short floor made a prototype infeasible in front of an obstacle (solver-notes.md).
+    - ``range_share``: the floor makes the plan reach at least this share of R_lidar at the
+      initial speed.
+    - ``T_phase_min``: the smallest phase duration (T_{i-1} < T_i, Eq. 13).
+    - ``U_floor``: plans start at and keep at least this speed. The 3-DoF model is singular at
+      standstill (slip angles atan((V + L_f r)/U)): a truck braked to a stop could not plan
+      again. Stopping is the braking fallback's job.
+    - ``intervals`` x ``degree``: the hp mesh of every phase (1 x n is pure pseudospectral);
+      with many phases the degree drops so that phases x intervals x degree stays within
+      ``max_total_nodes`` (at least 3 points per interval). A sequence longer than
+      ``max_phases`` is cut to its first ``max_phases`` sub-regions.
+    - ``max_lines``: half-planes per sub-region after padding (a sub-region with more lines
+      selects a solver with a larger padded count).
+    - ``t_exec``: execution horizon. ``solve_time_cap``: IPOPT ``max_wall_time`` per OCP started
+      with cold IPOPT options, ``warm_solve_time_cap`` per warm-started one (these converge in
+      a few iterations);
+      ``step_time_cap``: wall time for all candidates of one step (the 0.5 s budget with margin).
+    - ``warm_start``: start from the previous step's solutions; ``warm_start_duals``: for the
+      candidate that continues the executed plan, warm-start IPOPT too (``ipopt_warm`` options
+      and the previous multipliers);
+      ``guess_tolerance``: a previous solution is used only if it leaves the new sub-regions by
+      at most this [m].
+    - ``max_region_violation``: a solution whose soft sub-region constraints are violated by more
+      than this [m] at a node is not a success.
+    """
+
+    mode: Mode = "variable"
+    U_threshold: float = 20.0
+    R_lidar: float = 100.0
+    T_p_min: float = 2.0
+    range_share: float = 0.5
+    T_p_max: float = 10.0
+    T_phase_min: float = 0.01
+    U_floor: float = 1.0
+    intervals: int = 3
+    degree: int = 5
+    max_total_nodes: int = 40
+    max_phases: int = 6
+    max_lines: int = 8
+    t_exec: float = 0.5
+    solve_time_cap: float = 0.2
+    warm_solve_time_cap: float = 0.1
+    step_time_cap: float = 0.45
+    max_region_violation: float = 0.25
+    warm_start: bool = True
+    guess_tolerance: float = 1.0
+    warm_start_duals: bool = True
+    samples: int = 101
+    weights: Weights = field(default_factory=Weights)
+    ipopt: tuple[tuple[str, object], ...] = tuple(default_ipopt_options().items())
+    ipopt_warm: tuple[tuple[str, object], ...] = tuple(default_warm_options().items())
+
+    def __post_init__(self) -> None:
+        require_finite(self)
+        if self.mode not in ("variable", "constant"):
+            raise ValueError(
+                f"PlannerSettings.mode must be 'variable' or 'constant', got {self.mode!r}"
+            )
+        require_positive(
+            self, "U_threshold", "R_lidar", "T_p_min", "range_share", "T_phase_min", "t_exec",
+            "solve_time_cap", "warm_solve_time_cap", "step_time_cap", "max_region_violation",
+            "guess_tolerance",
+        )  # fmt: skip
+        require_ordered(self, "T_p_min", "T_p_max")
+        for name in INTEGER_FIELDS:
+            value = getattr(self, name)
+            if value != int(value) or value < 1:
+                raise ValueError(f"PlannerSettings.{name} must be an integer >= 1, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        if self.degree < 2:
+            raise ValueError(f"PlannerSettings.degree must be >= 2, got {self.degree}")
+
+
+def horizon_floor(U0: float, a_x_min_at_U0: float, settings: PlannerSettings) -> float:
+    """Lower horizon bound of one step, Eq. (13): the plan reaches past the stopping distance
+    and into the LIDAR range.
+
+    max(T_p_min, t_exec + d_stop/U0, range_share R_lidar/U0), d_stop = U0^2/(2 |a_x,min(U0)|):
+    at the initial speed the plan covers the executed part plus the stopping distance, and a
+    share of the range (2.8 s at 20 m/s, 5 s at 10 m/s with the defaults), capped below T_p_max.
+    A strong w_t then cannot collapse the horizon in front of an obstacle.
+    """
+    U0 = max(U0, 0.1)
+    cover_stop = settings.t_exec + U0 / (2.0 * max(abs(a_x_min_at_U0), 1e-3))
+    cover_range = settings.range_share * settings.R_lidar / U0
+    floor = max(settings.T_p_min, cover_stop, cover_range)
+    return min(floor, 0.9 * settings.T_p_max)
+
+
+def ipopt_dict(settings: PlannerSettings, warm: bool) -> dict[str, object]:
+    options = dict(settings.ipopt)
+    if warm:
+        options.update(settings.ipopt_warm)
+    return options

@@ -1,0 +1,171 @@
+"""The planner: comparator, solver cache, warm start, carry-over (Eq. 3) and fallbacks."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from agv_core.planning import (
+    Candidate,
+    ConvexRegion,
+    Goal,
+    Planner,
+    PlannerSettings,
+    PlanningState,
+    Weights,
+    choose,
+    horizon_floor,
+)
+from tests.planning.conftest import NORTH, TEST_SETTINGS, corridor_north
+
+GOAL = Goal(0.0, 300.0, NORTH)
+
+
+def fake(cost: float, success: bool) -> Candidate:
+    return Candidate((0,), "Solve_Succeeded" if success else "Infeasible", success, cost, 0.0, 0,
+                     None)  # fmt: skip
+
+
+def test_comparator_picks_the_lowest_successful_cost():
+    candidates = [fake(2.0, True), fake(0.5, False), fake(1.5, True), fake(math.nan, True)]
+    assert choose(candidates) == 2
+    assert choose([fake(0.1, False)]) is None
+    assert choose([]) is None
+
+
+def test_planner_executes_the_candidate_towards_the_goal(cache):
+    east = ConvexRegion.from_rows([(0, -1, 5.0), (0, 1, 80.0), (-1, 0, 5.0)], "opening")
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    plan = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 10.0), [[east], [corridor_north()]],
+                        GOAL, labels=[(7,), (3,)])  # fmt: skip
+    assert all(c.success for c in plan.candidates)
+    assert plan.chosen == 1 and plan.best.sequence == (3,)
+    assert plan.best.cost < plan.candidates[0].cost
+    assert not plan.is_fallback
+    # The executed commands are the chosen trajectory's first t_exec = 0.5 s.
+    assert plan.commands.t_exec == pytest.approx(0.5)
+    assert plan.commands.U[-1] == pytest.approx(plan.trajectory.at(0.5, "U"), abs=1e-3)
+
+
+def test_changing_weights_or_u_threshold_does_not_rebuild_a_solver(cache):
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    state = PlanningState.first(0.0, 0.0, NORTH, 20.0)
+    first = planner.plan(state, [[corridor_north()]], GOAL)
+    planner.reset()
+    planner.plan(state, [[corridor_north()]], GOAL)
+    builds = cache.builds
+    for settings in (
+        replace(TEST_SETTINGS, U_threshold=14.0),
+        replace(TEST_SETTINGS, weights=Weights(w_t=0.5, w_psi=0.1)),
+        replace(TEST_SETTINGS, mode="constant"),
+    ):
+        planner.settings = settings
+        planner.reset()
+        plan = planner.plan(state, [[corridor_north()]], GOAL)
+        assert plan.best is not None
+    assert cache.builds == builds
+    # The parameter took effect: U_threshold = 14 m/s changed the plan's terminal speed.
+    planner.settings = replace(TEST_SETTINGS, U_threshold=14.0)
+    planner.reset()
+    low = planner.plan(state, [[corridor_north()]], GOAL)
+    assert low.trajectory.U[-1] <= 14.0 + 1e-3 < first.trajectory.U[-1]
+
+
+def test_next_step_is_warm_started_and_carries_u_a_x_delta_over(cache):
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    first = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 20.0), [[corridor_north()]], GOAL)
+    tr = first.trajectory
+    state = PlanningState.measured(
+        *(float(tr.at(0.5, k)) for k in ("x", "y", "psi", "U", "V", "r")), first
+    )
+    # Eq. (3): U, a_x and delta_f start where the previous plan was at the end of t_exec.
+    assert (state.U_carry, state.a_x_carry, state.delta_f_carry) == first.carry_over()
+    second = planner.plan(state, [[corridor_north()]], GOAL)
+    c = second.best
+    assert c.initial_guess == "shifted"
+    assert c.iterations < first.best.iterations
+    assert second.commands.U[0] == pytest.approx(state.U_carry, abs=1e-9)
+    assert second.commands.a_x[0] == pytest.approx(state.a_x_carry, abs=1e-9)
+    assert second.commands.delta_f[0] == pytest.approx(state.delta_f_carry, abs=1e-9)
+
+
+def test_a_sequence_that_cannot_be_posed_is_a_failed_candidate_not_an_exception(cache):
+    ragged = ConvexRegion(np.array([1.0, 0.0]), np.array([0.0]), np.array([1.0, 2.0]))
+    plan = Planner(TEST_SETTINGS, cache=cache).plan(
+        PlanningState.first(0.0, 0.0, NORTH, 20.0), [[ragged]], GOAL
+    )
+    assert not plan.candidates[0].success and plan.candidates[0].status.startswith("Error")
+    assert plan.is_fallback and plan.chosen is None
+    assert "braking" in plan.reason
+
+
+def test_a_failing_solve_is_a_failed_candidate_not_an_exception(cache):
+    poisoned = ConvexRegion.from_rows([(1.0, 0.0, np.nan), (-1.0, 0.0, 5.0)])
+    nowhere = ConvexRegion.from_rows([(0.0, 0.0, -1.0)])  # 0 x + 0 y <= -1 holds nowhere
+    plan = Planner(TEST_SETTINGS, cache=cache).plan(
+        PlanningState.first(0.0, 0.0, NORTH, 20.0), [[poisoned], [nowhere]], GOAL
+    )
+    assert [c.success for c in plan.candidates] == [False, False]
+    # The impossible row costs exactly its 1 m violation at every node.
+    assert plan.candidates[1].max_violation == pytest.approx(1.0, abs=1e-4)
+    assert plan.is_fallback
+
+
+def test_no_success_reuses_the_rest_of_the_previous_plan_inside_the_safe_region(cache):
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    first = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 20.0), [[corridor_north()]], GOAL)
+    unreachable = ConvexRegion.from_rows([(-1, 0, -500.0)])  # x >= 500 m
+    state = PlanningState.measured(0.0, 10.0, NORTH, 20.0, 0.0, 0.0, first)
+    plan = planner.plan(state, [[unreachable]], GOAL, safe_region=lambda x, y: np.abs(x) < 6)
+    assert not plan.candidates[0].success
+    assert plan.is_fallback and "reusing" in plan.reason
+    assert plan.trajectory.y[0] == pytest.approx(first.trajectory.at(0.5, "y"))
+    assert plan.trajectory.T_p == pytest.approx(first.trajectory.T_p - 0.5)
+
+
+def test_no_success_and_the_previous_plan_outside_the_safe_region_brakes(cache):
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    first = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 20.0), [[corridor_north()]], GOAL)
+    unreachable = ConvexRegion.from_rows([(-1, 0, -500.0)])
+    state = PlanningState.measured(0.0, 10.0, NORTH, 20.0, 0.0, 0.0, first)
+    plan = planner.plan(state, [[unreachable]], GOAL, safe_region=lambda x, y: y < 30.0)
+    assert plan.is_fallback and "braking" in plan.reason
+    # Braking: the jerk-limited deceleration (J_max = 5 m/s^3) reaches -2.5 m/s^2 in 0.5 s...
+    assert plan.commands.a_x[-1] == pytest.approx(state.a_x_carry - 2.5, abs=0.15)
+    # ...and once braking the speed only falls, until the truck (almost) stops.
+    braking = plan.trajectory.U[plan.trajectory.t >= 0.5]
+    assert np.all(np.diff(braking) <= 1e-9) and braking[-1] < 1.0
+
+
+def test_horizon_floor_follows_stopping_distance_and_range():
+    s = PlannerSettings()
+    # 20 m/s: 0.5 s + 20 / (2 * 4.34) s covers the stopping distance; 0.5 * 100 / 20 = 2.5 s.
+    assert horizon_floor(20.0, -4.34, s) == pytest.approx(0.5 + 20.0 / 8.68)
+    # 10 m/s: half the range at 10 m/s, 5 s, exceeds 0.5 + 10 / (2 * 3.99).
+    assert horizon_floor(10.0, -3.99, s) == pytest.approx(5.0)
+    # Never at or above T_p,max (Eq. 13).
+    assert horizon_floor(1.0, -3.6, s) < s.T_p_max
+
+
+def test_settings_refuse_bad_values_naming_the_field():
+    with pytest.raises(ValueError, match="mode"):
+        PlannerSettings(mode="fast")
+    with pytest.raises(ValueError, match="T_p_min"):
+        PlannerSettings(T_p_min=12.0)
+    with pytest.raises(ValueError, match="w_t"):
+        Weights(w_t=-1.0)
+    with pytest.raises(ValueError, match="max_phases"):
+        PlannerSettings(max_phases=2.5)
+    # A scenario file's 6.0 is the integer 6 (TOML numbers may arrive as floats).
+    assert PlannerSettings(max_phases=6.0).max_phases == 6
+
+
+def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache):
+    # The 3-DoF model is singular at U -> 0; plans start from U_floor = 1 m/s instead.
+    plan = Planner(TEST_SETTINGS, cache=cache).plan(
+        PlanningState.first(0.0, 0.0, NORTH, 0.05), [[corridor_north()]], GOAL
+    )
+    assert plan.best is not None and not plan.is_fallback
+    assert plan.commands.U[0] == pytest.approx(1.0)
+    assert plan.trajectory.U.max() > 5.0
