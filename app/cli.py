@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def _demo(_args: argparse.Namespace) -> int:
@@ -11,6 +12,41 @@ def _demo(_args: argparse.Namespace) -> int:
 
     print("Driving the 14-DoF truck through the paper's plant manoeuvres (Figs. 7-12)...")
     print(validate().table())
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from agv_core.sim.scenario import ScenarioError, load
+    from app.simulate import simulate
+
+    try:
+        scenario = load(args.scenario)
+    except ScenarioError as exc:
+        print(f"agv simulate: {exc}", file=sys.stderr)
+        return 2
+    modes = ["variable", "constant"] if args.mode == "both" else [args.mode]
+    try:
+        summaries = simulate(scenario, modes, args.out)
+    except OSError as exc:
+        print(f"agv simulate: cannot write results: {exc}", file=sys.stderr)
+        return 2
+    for mode, summary in summaries.items():
+        goal = summary["time_to_goal_s"]
+        arrival = f"reached the goal at {goal:.1f} s" if goal is not None else summary["outcome"]
+        print(f"{mode}: {arrival}; results in {args.out / mode}")
+    print(f"figures: {args.out / 'figures.png'}")
+    return 0
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from agv_core.sim.scenario import ScenarioError
+    from app.server import serve
+
+    try:
+        serve(args.scenario, args.host, args.port, args.mode)
+    except ScenarioError as exc:
+        print(f"agv serve: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 
@@ -25,12 +61,57 @@ def build_parser() -> argparse.ArgumentParser:
         help="drive the 14-DoF plant through the paper's manoeuvres and compare with the paper",
     )
     demo.set_defaults(run=_demo)
+    sim = sub.add_parser(
+        "simulate",
+        help="run a scenario headless and write summary.json, trace.csv and figures",
+        description="Run a scenario file through the closed loop (14-DoF plant, LIDAR, planner) "
+        "in one or both modes. Writes OUT/<mode>/summary.json, OUT/<mode>/trace.csv and "
+        "OUT/figures.png. Exit status: 0 when the run completed (whatever its outcome), "
+        "2 on bad input, 1 on an internal error.",
+    )
+    sim.add_argument("scenario", type=Path, help="scenario file (TOML, see docs/scenarios.md)")
+    sim.add_argument(
+        "--mode",
+        choices=("variable", "constant", "both"),
+        default="both",
+        help="variable speed (the paper), constant speed (the baseline) or both",
+    )
+    sim.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
+    sim.set_defaults(run=_simulate)
+    srv = sub.add_parser(
+        "serve",
+        help="start the web planner (live 3D scene, sliders, draggable obstacles)",
+        description="Start the web planner on a scenario (default: the paper-like "
+        "assets/scenarios/paper_s1.toml) and print its URL. Binds 127.0.0.1 unless --host says "
+        "otherwise.",
+    )
+    srv.add_argument("scenario", type=Path, nargs="?", help="scenario file (TOML)")
+    srv.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1)"
+    )
+    srv.add_argument(
+        "--port", type=int, default=8080, help="port (default: 8080; 0 picks a free one)"
+    )
+    srv.add_argument(
+        "--mode",
+        choices=("variable", "constant"),
+        default="variable",
+        help="variable speed (the paper) or constant speed (the baseline)",
+    )
+    srv.set_defaults(run=_serve)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return args.run(args)
+    try:
+        return args.run(args)
+    except KeyboardInterrupt:
+        print("agv: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an internal error: say so in one line, exit 1
+        print(f"agv: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,0 +1,281 @@
+"""The closed loop of paper Fig. 1: plant, LIDAR, processor, planner, driver, replan every 0.5 s.
+
+Each cycle scans from the plant's planning point, partitions the safe region, plans from the
+measured state (with U, a_x, delta_f carried over from the previous plan, Eq. 3) and executes
+the plan's first ``t_exec`` seconds on the 14-DoF plant through the driver. In constant-speed
+mode (the earlier algorithm) the plan only steers: the driver holds the start speed, also when
+the planner falls back, since that algorithm has no speed command. Planning is treated
+as instantaneous in simulated time, as in the paper; its wall time is recorded.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Literal
+
+from agv_core.planning.halfplanes import union_test
+from agv_core.planning.plan import Goal, Plan, PlanningState
+from agv_core.planning.planner import Planner
+from agv_core.planning.settings import PlannerSettings
+from agv_core.planning.solver_cache import SolverCache
+from agv_core.regions.processor import process
+from agv_core.regions.settings import RegionSettings
+from agv_core.regions.types import SafeRegion
+from agv_core.sensing.lidar import ObstacleSet, Scan, scan
+from agv_core.sim.scenario import Scenario
+from agv_core.sim.trace import ReplanRecord, Trace, summary
+from agv_core.sim.world import World, footprint
+from agv_core.vehicle.driver import Driver, Reference
+from agv_core.vehicle.params import VehicleParams
+from agv_core.vehicle.plant import Plant, PlantInputs, PlantState
+from agv_core.vehicle.plant_params import PlantParams
+
+Outcome = Literal["running", "reached", "collision", "lift_off", "timeout", "stuck"]
+Mode = Literal["variable", "constant"]
+STOPPED_SPEED = 0.3
+SLOWER_SPEEDS = (0.75, 0.5, 0.3)
+
+
+_CACHES: dict[VehicleParams, SolverCache] = {}
+
+
+def shared_cache(vehicle: VehicleParams) -> SolverCache:
+    """One solver cache per vehicle for the whole process: a new run builds no solver again."""
+    if vehicle not in _CACHES:
+        _CACHES[vehicle] = SolverCache(vehicle)
+    return _CACHES[vehicle]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A snapshot of the loop after a cycle (immutable: safe to hand to a drawing thread)."""
+
+    t: float
+    state: PlantState
+    scan: Scan
+    region: SafeRegion
+    plan: Plan
+    outcome: Outcome
+    clearance: float
+
+
+class Simulation:
+    """One run of a scenario in one mode; ``cycle()`` advances one replanning period."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        mode: Mode = "variable",
+        *,
+        plant_params: PlantParams | None = None,
+        planner_settings: PlannerSettings | None = None,
+        region_settings: RegionSettings | None = None,
+    ) -> None:
+        if mode not in ("variable", "constant"):
+            raise ValueError(f"mode must be 'variable' or 'constant', got {mode!r}")
+        self.scenario = scenario
+        self.mode: Mode = mode
+        self.plant = Plant(plant_params)
+        self.vehicle = self.plant.params.vehicle
+        settings = replace(scenario.planner_settings(planner_settings), mode=mode)
+        self.planner = Planner(settings, self.vehicle, cache=shared_cache(self.vehicle))
+        self.planner.warm_up()
+        self.region_settings = scenario.region_settings(region_settings)
+        self.driver = Driver(self.vehicle)
+        self.world = scenario.world()
+        self.reset()
+
+    # -- state ------------------------------------------------------------------------------
+    def reset(self) -> None:
+        s = self.scenario.start
+        self.plant.reset(s.x, s.y, s.psi, s.speed)
+        self.driver.reset()
+        self.planner.reset()
+        self.trace = Trace()
+        self.outcome: Outcome = "running"
+        self.time_to_goal: float | None = None
+        self.frame: Frame | None = None
+        self._obstacles = ObstacleSet.from_polygons(self.world.obstacles)
+        self._last_inputs = PlantInputs()
+
+    def set_world(self, world: World) -> None:
+        """Use new obstacles from the next scan on (the planner sees them only through it).
+
+        An obstacle placed onto the truck ends the run as a collision at once.
+        """
+        self.world = world
+        self._obstacles = ObstacleSet.from_polygons(world.obstacles)
+        s = self.plant.state
+        if self.outcome == "running" and world.colliding(
+            footprint(s.front_x, s.front_y, s.psi, self.vehicle)
+        ):
+            self.outcome = "collision"
+
+    def set_planner_settings(self, settings: PlannerSettings) -> None:
+        """New weights, U_threshold, ... from the next replan on (no solver is rebuilt)."""
+        self.planner.settings = replace(settings, mode=self.mode)
+
+    @property
+    def t(self) -> float:
+        return self.plant.state.t
+
+    @property
+    def goal(self) -> Goal:
+        g = self.scenario.goal
+        return Goal(g.x, g.y, g.phi_g)
+
+    # -- one cycle ---------------------------------------------------------------------------
+    def cycle(self, on_step: Callable[[PlantState], None] | None = None) -> Frame:
+        """Scan, partition, plan, and execute ``t_exec`` seconds (or until the run ends)."""
+        if self.outcome != "running":
+            return self.frame
+        state = self.plant.state
+        pose = (state.front_x, state.front_y, state.psi)
+        sensed = scan(pose, self._obstacles, self.scenario.lidar)
+        region = self._partition(sensed, max(state.u, 0.0))
+        plan = self._plan(state, region)
+        self._record_replan(plan)
+        self._execute(plan, on_step)
+        if self.outcome == "running" and self.plant.state.u < STOPPED_SPEED and plan.is_fallback:
+            self.outcome = "stuck"
+        self.frame = Frame(
+            self.t,
+            self.plant.state,
+            sensed,
+            region,
+            plan,
+            self.outcome,
+            self._clearance(self.plant.state),
+        )
+        return self.frame
+
+    def run(self, progress: Callable[[Frame], None] | None = None) -> dict[str, object]:
+        """Cycle until the run ends; returns the summary (see ``trace.summary``)."""
+        start = time.perf_counter()
+        while self.outcome == "running":
+            frame = self.cycle()
+            if progress is not None:
+                progress(frame)
+        return self.summary(time.perf_counter() - start)
+
+    def summary(self, wall_time: float) -> dict[str, object]:
+        return summary(
+            self.trace, self.scenario.name, self.mode, self.outcome, self.time_to_goal, wall_time
+        )
+
+    # -- parts ------------------------------------------------------------------------------
+    def _partition(self, sensed: Scan, U: float) -> SafeRegion:
+        """The safe region with the openings feasible at speed U (paper section 2).
+
+        The variable-speed planner can slow down, so when no opening is feasible at the current
+        speed it also looks at the openings feasible at lower speeds (the OCP's lift-off and
+        envelope constraints then decide whether braking into one of them works).
+        """
+        goal = (self.goal.x, self.goal.y)
+        speeds = (U,) if self.mode == "constant" else (U, *(U * f for f in SLOWER_SPEEDS))
+        for speed in speeds:
+            region = process(sensed, self.region_settings, goal=goal, speed=speed)
+            if region.sequences:
+                return region
+        return region
+
+    def _plan(self, state: PlantState, region: SafeRegion) -> Plan:
+        previous = self.planner.previous
+        if previous is None:
+            U0 = self.scenario.start.speed if self.mode == "constant" else state.u
+            initial = PlanningState.first(
+                state.front_x, state.front_y, state.psi, U0, state.v, state.r, state.delta
+            )
+        else:
+            initial = PlanningState.measured(
+                state.front_x, state.front_y, state.psi, state.u, state.v, state.r, previous
+            )
+        if self.mode == "constant":
+            initial = replace(initial, U_carry=self.scenario.start.speed, a_x_carry=0.0)
+        sequences = [[region.sub_regions[i] for i in seq.indices] for seq in region.sequences]
+        labels = [seq.indices for seq in region.sequences]
+        safe = union_test(region.sub_regions)
+        return self.planner.plan(initial, sequences, self.goal, safe_region=safe, labels=labels)
+
+    def _execute(self, plan: Plan, on_step: Callable[[PlantState], None] | None) -> None:
+        t0 = self.t
+        c = plan.commands
+        reference = Reference(c.t + t0, c.delta_f, c.U, c.a_x)
+        dt = self.plant.params.control_period
+        for _ in range(round(self.planner.settings.t_exec / dt)):
+            state = self.plant.state
+            if self.mode == "constant":
+                delta_f = reference.at(state.t)[0]
+                inputs = self.driver.cruise(self.scenario.start.speed, delta_f, state, dt)
+            else:
+                inputs = self.driver.follow(reference, state.t, state, dt)
+            self._last_inputs = inputs
+            new = self.plant.step(inputs)
+            self._record_step(new, inputs)
+            if on_step is not None:
+                on_step(new)
+            if self.outcome != "running":
+                return
+
+    def _clearance(self, state: PlantState) -> float:
+        return self.world.clearance(
+            footprint(state.front_x, state.front_y, state.psi, self.vehicle)
+        )
+
+    def _record_step(self, s: PlantState, inputs: PlantInputs) -> None:
+        body = footprint(s.front_x, s.front_y, s.psi, self.vehicle)
+        clearance = self.world.clearance(body)
+        self.trace.rows.append(
+            (
+                s.t,
+                s.front_x,
+                s.front_y,
+                s.psi,
+                s.u,
+                s.v,
+                s.r,
+                s.delta,
+                inputs.throttle,
+                inputs.brake,
+                *s.F_z_min,
+                s.a_x,
+                s.a_y,
+                clearance,
+                s.gear,
+                len(self.trace.replans) - 1,
+            )
+        )
+        g = self.scenario.goal
+        if self.world.colliding(body):
+            self.outcome = "collision"
+        elif s.lifted_off:
+            self.outcome = "lift_off"
+        elif math.hypot(s.front_x - g.x, s.front_y - g.y) <= g.tolerance:
+            self.outcome = "reached"
+            self.time_to_goal = s.t
+        elif s.t >= self.scenario.max_time - 1e-9:
+            self.outcome = "timeout"
+
+    def _record_replan(self, plan: Plan) -> None:
+        best = plan.best
+        self.trace.replans.append(
+            ReplanRecord(
+                t=self.t,
+                step_time_s=plan.step_time_s,
+                candidates=len(plan.candidates),
+                succeeded=sum(c.success for c in plan.candidates),
+                chosen=None if best is None else best.sequence,
+                is_fallback=plan.is_fallback,
+                reason=plan.reason,
+                cost=float("nan") if best is None else best.cost,
+                iterations=0 if best is None else best.iterations,
+                T_p=plan.trajectory.T_p,
+                U_end=float(plan.trajectory.U[-1]),
+            )
+        )
+
+
+__all__ = ["Frame", "Outcome", "Simulation"]

@@ -1,0 +1,367 @@
+"""Scenario files: the field, the start, the goal and the settings of one run (TOML).
+
+The format is documented in ``docs/scenarios.md``. Loading validates everything and raises
+``ScenarioError`` naming the file and the field; ``dumps`` writes a file that loads back to an
+equal scenario.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+from shapely.geometry import Polygon
+
+from agv_core.planning.settings import INTEGER_FIELDS, PlannerSettings, Weights
+from agv_core.regions.settings import RegionSettings
+from agv_core.sensing.lidar import LidarParams
+from agv_core.sensing.obstacles import circle, polygon
+from agv_core.sim.world import World, footprint
+from agv_core.vehicle.params import VehicleParams
+
+CIRCLE_SIDES = 32
+PLANNER_KEYS = {f.name for f in fields(PlannerSettings)} - {
+    "weights",
+    "ipopt",
+    "ipopt_warm",
+    "R_lidar",
+}
+WEIGHT_KEYS = {f.name for f in fields(Weights)}
+REGION_KEYS = {
+    "margin_buffer",
+    "simplify_tol",
+    "jump_threshold",
+    "jump_factor",
+    "max_chord_deg",
+    "mitre_limit",
+    "max_sequences",
+}
+OVERRIDE_KEYS = PLANNER_KEYS | WEIGHT_KEYS | REGION_KEYS
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; the message names the file and the field."""
+
+    def __init__(self, source: str, where: str, problem: str) -> None:
+        self.source, self.where, self.problem = source, where, problem
+        super().__init__(f"{source}: {where}: {problem}" if where else f"{source}: {problem}")
+
+
+@dataclass(frozen=True)
+class Start:
+    """The truck's front axle centre (the planning point), heading and speed."""
+
+    x: float
+    y: float
+    heading_deg: float
+    speed: float
+
+    @property
+    def psi(self) -> float:
+        return math.radians(self.heading_deg)
+
+
+@dataclass(frozen=True)
+class Goal:
+    """The target, the direction phi_g it is to be passed in (paper Eq. 30), the reach radius."""
+
+    x: float
+    y: float
+    approach_deg: float = 90.0
+    tolerance: float = 5.0
+
+    @property
+    def phi_g(self) -> float:
+        return math.radians(self.approach_deg)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A polygon (vertices) or a circle (center, radius), kept as written for round trips."""
+
+    vertices: tuple[tuple[float, float], ...] | None = None
+    center: tuple[float, float] | None = None
+    radius: float | None = None
+
+    def polygon(self) -> Polygon:
+        if self.vertices is not None:
+            return polygon(self.vertices)
+        return circle(self.center, self.radius, n=CIRCLE_SIDES)
+
+    def to_toml(self) -> dict[str, Any]:
+        if self.vertices is not None:
+            return {"polygon": [list(v) for v in self.vertices]}
+        return {"circle": {"center": list(self.center), "radius": self.radius}}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    start: Start
+    goal: Goal
+    obstacles: tuple[Obstacle, ...] = ()
+    lidar: LidarParams = field(default_factory=LidarParams)
+    planner: tuple[tuple[str, Any], ...] = ()
+    max_time: float = 60.0
+
+    def world(self) -> World:
+        return World(tuple(o.polygon() for o in self.obstacles))
+
+    def planner_settings(self, base: PlannerSettings | None = None) -> PlannerSettings:
+        """The planner's settings with this scenario's overrides and its LIDAR range."""
+        base = base or PlannerSettings()
+        overrides = dict(self.planner)
+        weights = {k: v for k, v in overrides.items() if k in WEIGHT_KEYS}
+        top = {k: v for k, v in overrides.items() if k in PLANNER_KEYS}
+        return replace(
+            base, R_lidar=self.lidar.range, weights=replace(base.weights, **weights), **top
+        )
+
+    def blocks_start(self) -> bool:
+        """True if an obstacle touches the truck's body at the start."""
+        s = self.start
+        return bool(self.world().colliding(footprint(s.x, s.y, s.psi, VehicleParams())))
+
+    def region_settings(self, base: RegionSettings | None = None) -> RegionSettings:
+        base = base or RegionSettings()
+        return replace(base, **{k: v for k, v in self.planner if k in REGION_KEYS})
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading
+
+
+class _Reader:
+    """Typed access to one TOML table, raising ScenarioError with the field's dotted path."""
+
+    def __init__(self, source: str, table: Mapping[str, Any], path: str) -> None:
+        self.source, self.table, self.path = source, table, path
+
+    def where(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def fail(self, key: str, problem: str) -> ScenarioError:
+        return ScenarioError(self.source, self.where(key), problem)
+
+    def allow(self, keys: set[str]) -> None:
+        for key in self.table:
+            if key not in keys:
+                raise self.fail(key, f"unknown key (allowed: {', '.join(sorted(keys))})")
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        positive: bool = False,
+        non_negative: bool = False,
+    ) -> float:
+        if key not in self.table:
+            if default is None:
+                raise self.fail(key, "missing")
+            return default
+        return _number(self.table[key], self.fail, key, positive, non_negative)
+
+    def string(self, key: str, default: str) -> str:
+        value = self.table.get(key, default)
+        if not isinstance(value, str) or not value:
+            raise self.fail(key, f"must be a non-empty string, got {value!r}")
+        return value
+
+    def sub(self, key: str, *, required: bool) -> _Reader | None:
+        if key not in self.table:
+            if required:
+                raise self.fail(key, "missing section")
+            return None
+        value = self.table[key]
+        if not isinstance(value, Mapping):
+            raise self.fail(key, f"must be a table, got {type(value).__name__}")
+        return _Reader(self.source, value, self.where(key))
+
+
+def _number(
+    value: Any, fail, key: str, positive: bool = False, non_negative: bool = False
+) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise fail(key, f"must be a number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise fail(key, f"must be finite, got {value}")
+    if positive and value <= 0:
+        raise fail(key, f"must be > 0, got {value}")
+    if non_negative and value < 0:
+        raise fail(key, f"must be >= 0, got {value}")
+    return value
+
+
+def _point(value: Any, fail, key: str) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise fail(key, f"must be a pair [x, y], got {value!r}")
+    return (_number(value[0], fail, key), _number(value[1], fail, key))
+
+
+def _obstacle(source: str, index: int, table: Any) -> Obstacle:
+    path = f"obstacles[{index}]"
+    if not isinstance(table, Mapping):
+        raise ScenarioError(source, path, "must be a table with 'polygon' or 'circle'")
+    r = _Reader(source, table, path)
+    r.allow({"polygon", "circle"})
+    if ("polygon" in table) == ("circle" in table):
+        raise ScenarioError(source, path, "needs exactly one of 'polygon' or 'circle'")
+    if "polygon" in table:
+        vertices = table["polygon"]
+        if not isinstance(vertices, list):
+            raise r.fail("polygon", "must be a list of [x, y] points")
+        obstacle = Obstacle(vertices=tuple(_point(v, r.fail, "polygon") for v in vertices))
+    else:
+        c = r.sub("circle", required=True)
+        c.allow({"center", "radius"})
+        if "center" not in c.table:
+            raise c.fail("center", "missing")
+        obstacle = Obstacle(
+            center=_point(c.table["center"], c.fail, "center"),
+            radius=c.number("radius", positive=True),
+        )
+    try:
+        obstacle.polygon()
+    except ValueError as exc:
+        key = "polygon" if obstacle.vertices is not None else "circle"
+        raise r.fail(key, str(exc)) from None
+    return obstacle
+
+
+def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
+    if reader is None:
+        return ()
+    reader.allow(OVERRIDE_KEYS)
+    out = []
+    for key, value in reader.table.items():
+        if key == "mode":
+            if value not in ("variable", "constant"):
+                raise reader.fail(key, f"must be 'variable' or 'constant', got {value!r}")
+        elif key in ("warm_start", "warm_start_duals"):
+            if not isinstance(value, bool):
+                raise reader.fail(key, f"must be true or false, got {value!r}")
+        else:
+            value = _number(value, reader.fail, key)
+            if key in (*INTEGER_FIELDS, "max_sequences"):
+                if value != int(value):
+                    raise reader.fail(key, f"must be an integer, got {value}")
+                value = int(value)
+        out.append((key, value))
+    return tuple(sorted(out))
+
+
+def parse(text: str, source: str = "<scenario>", default_name: str = "scenario") -> Scenario:
+    """Parse and validate a scenario from TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "", f"not valid TOML: {exc}") from None
+    root = _Reader(source, data, "")
+    root.allow({"name", "start", "goal", "obstacles", "lidar", "planner", "sim"})
+    s = root.sub("start", required=True)
+    s.allow({"x", "y", "heading_deg", "speed"})
+    start = Start(
+        s.number("x"), s.number("y"), s.number("heading_deg"), s.number("speed", non_negative=True)
+    )
+    g = root.sub("goal", required=True)
+    g.allow({"x", "y", "approach_deg", "tolerance"})
+    goal = Goal(
+        g.number("x"),
+        g.number("y"),
+        g.number("approach_deg", 90.0),
+        g.number("tolerance", 5.0, positive=True),
+    )
+    raw_obstacles = data.get("obstacles", [])
+    if not isinstance(raw_obstacles, list):
+        raise ScenarioError(source, "obstacles", "must be an array of tables ([[obstacles]])")
+    obstacles = tuple(_obstacle(source, i, o) for i, o in enumerate(raw_obstacles))
+    lidar = _lidar(root.sub("lidar", required=False))
+    planner = _planner(root.sub("planner", required=False))
+    sim = root.sub("sim", required=False)
+    max_time = 60.0
+    if sim is not None:
+        sim.allow({"max_time"})
+        max_time = sim.number("max_time", 60.0, positive=True)
+    scenario = Scenario(
+        root.string("name", default_name), start, goal, obstacles, lidar, planner, max_time
+    )
+    _check_settings(scenario, source)
+    _check_placement(scenario, source)
+    return scenario
+
+
+def _lidar(reader: _Reader | None) -> LidarParams:
+    if reader is None:
+        return LidarParams()
+    reader.allow({"range", "resolution_deg", "fov_deg"})
+    values = {
+        k: reader.number(k, getattr(LidarParams(), k))
+        for k in ("range", "resolution_deg", "fov_deg")
+    }
+    try:
+        return LidarParams(**values)
+    except ValueError as exc:
+        raise ScenarioError(reader.source, "lidar", str(exc)) from None
+
+
+def _check_settings(scenario: Scenario, source: str) -> None:
+    try:
+        scenario.planner_settings()
+        scenario.region_settings()
+    except ValueError as exc:
+        raise ScenarioError(source, "planner", str(exc)) from None
+
+
+def _check_placement(scenario: Scenario, source: str) -> None:
+    world = scenario.world()
+    body = footprint(scenario.start.x, scenario.start.y, scenario.start.psi, VehicleParams())
+    hit = world.colliding(body)
+    if hit:  # the same test as Scenario.blocks_start, naming the obstacle
+        raise ScenarioError(source, "start", f"the truck at the start touches obstacles[{hit[0]}]")
+    inside = world.contains_point(scenario.goal.x, scenario.goal.y)
+    if inside:
+        raise ScenarioError(source, "goal", f"the goal lies inside obstacles[{inside[0]}]")
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario file (the name defaults to the file's stem)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(str(path), "", f"cannot read: {exc}") from None
+    return parse(text, str(path), path.stem)
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing
+
+
+def to_toml(scenario: Scenario) -> dict[str, Any]:
+    data: dict[str, Any] = {
+        "name": scenario.name,
+        "start": {k: getattr(scenario.start, k) for k in ("x", "y", "heading_deg", "speed")},
+        "goal": {k: getattr(scenario.goal, k) for k in ("x", "y", "approach_deg", "tolerance")},
+        "lidar": {k: getattr(scenario.lidar, k) for k in ("range", "resolution_deg", "fov_deg")},
+        "sim": {"max_time": scenario.max_time},
+    }
+    if scenario.planner:
+        data["planner"] = dict(scenario.planner)
+    if scenario.obstacles:
+        data["obstacles"] = [o.to_toml() for o in scenario.obstacles]
+    return data
+
+
+def dumps(scenario: Scenario) -> str:
+    return tomli_w.dumps(to_toml(scenario))
+
+
+def save(scenario: Scenario, path: str | Path) -> None:
+    Path(path).write_text(dumps(scenario), encoding="utf-8")

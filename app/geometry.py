@@ -1,0 +1,116 @@
+"""Meshes and segment arrays for the scene, from the planner's values (no viser here)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import trimesh
+from shapely.geometry import Polygon
+
+from agv_core.planning.plan import Trajectory
+from agv_core.regions.types import SafeRegion
+from agv_core.sensing.lidar import Scan
+
+OBSTACLE_HEIGHT = 2.5
+
+
+def prism(polygon: Polygon, origin: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of ``polygon`` extruded upwards, relative to ``origin``."""
+    mesh = trimesh.creation.extrude_polygon(polygon, OBSTACLE_HEIGHT)
+    vertices = np.asarray(mesh.vertices, dtype=np.float32)
+    vertices[:, 0] -= origin[0]
+    vertices[:, 1] -= origin[1]
+    return vertices, np.asarray(mesh.faces, dtype=np.uint32)
+
+
+def ray_segments(scan: Scan, z: float = 0.6) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2, 3) ray segments from the sensor, (N, 2, 3) colours: hits red, no-hits light blue."""
+    end = scan.points
+    n = len(end)
+    points = np.zeros((n, 2, 3), dtype=np.float32)
+    points[:, 0, :2] = (scan.x, scan.y)
+    points[:, 1, :2] = end
+    points[:, :, 2] = z
+    colours = np.where(scan.hit[:, None, None], [230, 40, 40], [120, 170, 240]).astype(np.uint8)
+    return points, np.broadcast_to(colours, (n, 2, 3)).copy()
+
+
+def region_meshes(
+    region: SafeRegion, chosen: tuple[int, ...] | None, z: float = 0.05
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Fan-triangulated sub-regions grouped by how they are drawn.
+
+    Groups: ``chosen`` (the chosen sequence), ``triangle``, ``opening`` (feasible) and
+    ``infeasible`` (openings the truck cannot steer into).
+    """
+    groups: dict[str, list[np.ndarray]] = {
+        "chosen": [],
+        "triangle": [],
+        "opening": [],
+        "infeasible": [],
+    }
+    chosen_set = set(chosen or ())
+    for sub in region.sub_regions:
+        if sub.index in chosen_set:
+            key = "chosen"
+        elif sub.kind == "opening":
+            key = "opening" if sub.feasible else "infeasible"
+        else:
+            key = "triangle"
+        groups[key].append(np.asarray(sub.vertices, dtype=float))
+    return {key: _fans(polys, z + 0.02 * (key == "chosen")) for key, polys in groups.items()}
+
+
+def _fans(polygons: list[np.ndarray], z: float) -> tuple[np.ndarray, np.ndarray]:
+    vertices, faces, offset = [], [], 0
+    for poly in polygons:
+        n = len(poly)
+        if n < 3:
+            continue
+        vertices.append(np.column_stack([poly, np.full(n, z)]))
+        faces.extend((offset, offset + k, offset + k + 1) for k in range(1, n - 1))
+        offset += n
+    if not vertices:
+        return np.zeros((3, 3), dtype=np.float32), np.array([[0, 1, 2]], dtype=np.uint32)
+    return np.vstack(vertices).astype(np.float32), np.array(faces, dtype=np.uint32)
+
+
+def outline_segments(region: SafeRegion, z: float = 0.1) -> np.ndarray:
+    """(N, 2, 3) edges of every sub-region (the partition's lines)."""
+    segments = []
+    for sub in region.sub_regions:
+        v = np.asarray(sub.vertices, dtype=float)
+        segments.extend(np.stack([v, np.roll(v, -1, axis=0)], axis=1))
+    return polyline_array(segments, z)
+
+
+def polyline_array(segments: list[np.ndarray] | np.ndarray, z: float) -> np.ndarray:
+    if len(segments) == 0:
+        return np.zeros((1, 2, 3), dtype=np.float32)
+    seg = np.asarray(segments, dtype=float)
+    out = np.zeros((len(seg), 2, 3), dtype=np.float32)
+    out[:, :, :2] = seg
+    out[:, :, 2] = z
+    return out
+
+
+def path_segments(xy: np.ndarray, z: float) -> np.ndarray:
+    """(N-1, 2, 3) segments joining consecutive points of an (N, 2) path."""
+    xy = np.asarray(xy, dtype=float)
+    if len(xy) < 2:
+        return np.zeros((1, 2, 3), dtype=np.float32)
+    return polyline_array(np.stack([xy[:-1], xy[1:]], axis=1), z)
+
+
+def trajectory_segments(trajectories: list[Trajectory], z: float) -> np.ndarray:
+    parts = [path_segments(np.column_stack([t.x, t.y]), z) for t in trajectories if len(t.x) > 1]
+    return np.concatenate(parts) if parts else np.zeros((1, 2, 3), dtype=np.float32)
+
+
+def goal_arrow(
+    x: float, y: float, phi_g: float, length: float = 15.0, z: float = 0.3
+) -> np.ndarray:
+    """(1, 2, 3) arrow through the goal along the approach direction phi_g."""
+    d = np.array([math.cos(phi_g), math.sin(phi_g)]) * length / 2
+    return np.array([[[x - d[0], y - d[1], z], [x + d[0], y + d[1], z]]], dtype=np.float32)

@@ -1,0 +1,255 @@
+"""The background simulation thread of the web planner and the snapshots it publishes.
+
+The runner owns the ``Simulation``. GUI callbacks never touch it: they ``post`` a change that the
+runner applies between cycles. The runner keeps about one replanning cycle of plant states ahead
+of what is shown; ``view(now)`` gives the display thread the truck's pose at the current display
+time (interpolated between plant steps) and the newest cycle's frame, so the scene keeps moving
+while the planner solves. Nothing that a posted change raises stops the thread: the error is
+reported through ``on_error`` and the run goes on.
+"""
+
+from __future__ import annotations
+
+import bisect
+import queue
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+from agv_core.planning.settings import PlannerSettings
+from agv_core.sim.closed_loop import Frame, Simulation
+from agv_core.sim.scenario import Scenario
+from agv_core.vehicle.plant import PlantState
+
+Change = Callable[[Simulation], None]
+LOOKAHEAD_S = 0.5
+
+
+@dataclass(frozen=True)
+class View:
+    """What the display thread draws at one instant."""
+
+    t: float
+    state: PlantState
+    frame: Frame | None
+    outcome: str
+    playing: bool
+    lagging: bool
+    path: tuple[tuple[float, float], ...]
+    history: tuple[PlantState, ...]
+    scenario: Scenario
+    mode: str
+    settings: PlannerSettings
+    cycle: int
+
+
+class Runner:
+    """Steps planner and plant paced to the wall clock, one cycle ahead of the display."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        mode: str = "variable",
+        on_error: Callable[[str], None] | None = None,
+    ) -> None:
+        self._queue: queue.Queue[Change] = queue.Queue()
+        self._lock = threading.Lock()
+        self._on_error = on_error or (lambda message: None)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.playing = False
+        self.speed = 1.0
+        self.original = self.scenario = scenario
+        self.sim = Simulation(scenario, mode)
+        self._restart_timeline()
+
+    # -- thread -----------------------------------------------------------------------------
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._loop, name="agv-runner", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+
+    def post(self, change: Change) -> None:
+        """Apply ``change(sim)`` on the runner thread before its next cycle."""
+        self._queue.put(change)
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            self._apply_changes()
+            if self._wants_cycle():
+                self._run_cycle()
+            else:
+                self._stop.wait(0.01)
+
+    def _apply_changes(self) -> None:
+        while True:
+            try:
+                change = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                change(self.sim)
+            except Exception as exc:  # a bad change is reported, never fatal
+                self._report(exc)
+
+    def _report(self, exc: BaseException) -> None:
+        traceback.print_exception(exc)
+        self._on_error(f"{type(exc).__name__}: {exc}")
+
+    def _wants_cycle(self) -> bool:
+        if self.sim.outcome != "running":
+            return False
+        with self._lock:
+            if self._step_requested:
+                return True
+            return (
+                self.playing
+                and self._buffer_end() - self._display_t(time.perf_counter()) < LOOKAHEAD_S
+            )
+
+    def _run_cycle(self) -> None:
+        with self._lock:
+            self._step_requested = False
+        states: list[PlantState] = []
+        try:
+            frame = self.sim.cycle(on_step=states.append)
+        except Exception as exc:  # the planner never raises; anything else is reported
+            self._report(exc)
+            with self._lock:
+                self.playing = False
+            return
+        with self._lock:
+            self._states.extend(states)
+            self._times.extend(s.t for s in states)
+            self._frames.append(frame)
+            self._cycles += 1
+            if not self.playing:
+                self._anchor(self._buffer_end())
+
+    # -- timeline ---------------------------------------------------------------------------
+    def _restart_timeline(self) -> None:
+        start = self.sim.plant.state
+        self._states: list[PlantState] = [start]
+        self._times: list[float] = [start.t]
+        self._frames: list[Frame] = []
+        self._cycles = 0
+        self._step_requested = False
+        self._anchor_wall = time.perf_counter()
+        self._anchor_t = start.t
+
+    def _buffer_end(self) -> float:
+        return self._times[-1]
+
+    def _anchor(self, t: float) -> None:
+        self._anchor_wall, self._anchor_t = time.perf_counter(), t
+
+    def _display_t(self, now: float) -> float:
+        if not self.playing:
+            return min(self._anchor_t, self._buffer_end())
+        return self._anchor_t + (now - self._anchor_wall) * self.speed
+
+    def view(self, now: float | None = None) -> View:
+        """The scene at wall time ``now``: pose interpolated, the newest frame already reached."""
+        now = time.perf_counter() if now is None else now
+        with self._lock:
+            wanted = self._display_t(now)
+            end = self._buffer_end()
+            lagging = self.playing and wanted > end and self.sim.outcome == "running"
+            t = min(wanted, end)
+            if lagging:
+                self._anchor(end)
+            i = bisect.bisect_right(self._times, t) - 1
+            state = self._states[max(i, 0)]
+            frame = next((f for f in reversed(self._frames) if f.t - 0.5 <= t + 1e-9), None)
+            shown = self._states[: max(i, 0) + 1]
+            view = View(
+                t=t,
+                state=state,
+                frame=frame,
+                outcome=self.sim.outcome if t >= end - 1e-9 else "running",
+                playing=self.playing,
+                lagging=lagging,
+                path=tuple((s.front_x, s.front_y) for s in shown[::5]),
+                history=tuple(shown[-1500:]),
+                scenario=self.scenario,
+                mode=self.sim.mode,
+                settings=self.sim.planner.settings,
+                cycle=self._cycles,
+            )
+        return view
+
+    # -- controls (called from GUI threads) -------------------------------------------------
+    def play(self) -> None:
+        with self._lock:
+            if not self.playing:
+                self._anchor(min(self._anchor_t, self._buffer_end()))
+                self.playing = True
+
+    def pause(self) -> None:
+        with self._lock:
+            if self.playing:
+                self._anchor(min(self._display_t(time.perf_counter()), self._buffer_end()))
+                self.playing = False
+
+    def step(self) -> None:
+        """Pause, show everything computed so far, and run one more replanning cycle."""
+        self.pause()
+        with self._lock:
+            self._anchor(self._buffer_end())
+            self._step_requested = True
+
+    def set_speed(self, speed: float) -> None:
+        with self._lock:
+            self._anchor(min(self._display_t(time.perf_counter()), self._buffer_end()))
+            self.speed = speed
+
+    def reset(self, mode: str | None = None) -> None:
+        """Start over on the current field, paused; keeps the GUI's settings.
+
+        If an edited obstacle covers the start, the field of the loaded scenario comes back.
+        """
+
+        def apply(sim: Simulation) -> None:
+            field = self.scenario
+            if field.blocks_start():
+                field = self.original
+                self._on_error("the start is blocked: the scenario's own field was restored")
+            self._replace_sim(Simulation(field, mode or sim.mode), sim.planner.settings)
+
+        self.post(apply)
+
+    def load(self, scenario: Scenario) -> None:
+        """Switch to another scenario (its own settings), paused at its start."""
+
+        def apply(sim: Simulation) -> None:
+            new = Simulation(scenario, sim.mode)
+            with self._lock:
+                self.original = self.scenario = scenario
+            self._replace_sim(new, None)
+
+        self.post(apply)
+
+    def _replace_sim(self, new: Simulation, settings: PlannerSettings | None) -> None:
+        if settings is not None:
+            new.set_planner_settings(replace(settings, mode=new.mode))
+        with self._lock:
+            self.sim = new
+            self.scenario = new.scenario
+            self.playing = False
+            self._restart_timeline()
+
+    def edit_field(self, edit: Callable[[Scenario], Scenario]) -> None:
+        """Change the obstacles (``edit`` maps the field to a new one); seen at the next scan."""
+        with self._lock:
+            self.scenario = edit(self.scenario)
+            world = self.scenario.world()
+        self.post(lambda sim: sim.set_world(world))
+
+    def set_planner_settings(self, settings: PlannerSettings) -> None:
+        self.post(lambda sim: sim.set_planner_settings(settings))

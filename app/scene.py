@@ -1,0 +1,197 @@
+"""The 3D scene: truck, obstacles with drag gizmos, LIDAR rays, sub-regions, trajectories, goal.
+
+Built once per field; ``update(view)`` changes handles in place (``.points``, ``.position``,
+``.vertices``) and only touches what changed since the last call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from agv_core.sim.scenario import Scenario
+from app import geometry as geo
+from app.runner import View
+
+ASSETS = Path(__file__).resolve().parent.parent / "assets"
+REGION_STYLE = {  # colour, opacity
+    "chosen": ((255, 200, 40), 0.55),
+    "triangle": ((80, 140, 255), 0.30),
+    "opening": ((60, 200, 110), 0.30),
+    "infeasible": ((190, 190, 190), 0.15),
+}
+TRAJECTORY_STYLE = {  # colour, width in pixels
+    "chosen": ((255, 120, 0), 4.0),
+    "other": ((40, 110, 255), 2.0),
+    "failed": ((150, 150, 150), 1.0),
+}
+ObstacleMoved = Callable[[int, tuple[float, float], float], None]
+ObstacleClicked = Callable[[int], None]
+
+
+def truck_glb() -> bytes:
+    return (ASSETS / "truck.glb").read_bytes()
+
+
+class Scene:
+    """Owns every scene handle of the server (shared by all browser tabs)."""
+
+    def __init__(
+        self, server: viser.ViserServer, on_moved: ObstacleMoved, on_clicked: ObstacleClicked
+    ) -> None:
+        self.server = server
+        self.on_moved, self.on_clicked = on_moved, on_clicked
+        scene = server.scene
+        self.truck = scene.add_glb("/truck", truck_glb())
+        self.rays = self._lines("/lidar/rays", (200, 200, 200), 1.0)
+        self.regions = {
+            key: scene.add_mesh_simple(
+                f"/regions/{key}",
+                np.zeros((3, 3)),
+                np.array([[0, 1, 2]]),
+                color=colour,
+                opacity=opacity,
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            for key, (colour, opacity) in REGION_STYLE.items()
+        }
+        self.outlines = self._lines("/regions/outlines", (60, 60, 90), 1.0)
+        self.candidates = {
+            key: self._lines(f"/trajectories/{key}", colour, width)
+            for key, (colour, width) in TRAJECTORY_STYLE.items()
+        }
+        self.path = self._lines("/path", (20, 20, 20), 2.0)
+        self.obstacles: list[tuple[viser.TransformControlsHandle, viser.MeshHandle]] = []
+        self.origins: list[tuple[float, float]] = []
+        self.ground = None
+        self.goal = None
+        self._drawn_cycle = -1
+        self._field_key: tuple | None = None
+
+    def _lines(self, name: str, colour: tuple[int, int, int], width: float):
+        return self.server.scene.add_line_segments(
+            name, np.zeros((1, 2, 3)), colour, thickness=width, thickness_units="screen"
+        )
+
+    # -- field --------------------------------------------------------------------------------
+    def show_field(self, scenario: Scenario) -> None:
+        """(Re)draw ground, goal and obstacles when the field differs from what is drawn."""
+        key = (scenario.name, scenario.goal, scenario.obstacles)
+        if key == self._field_key:
+            return
+        self._field_key = key
+        scene = self.server.scene
+        with self.server.atomic():
+            for gizmo, prism in self.obstacles:
+                prism.remove()
+                gizmo.remove()
+            self.obstacles = []
+            self.origins = []
+            s, g = scenario.start, scenario.goal
+            centre = ((s.x + g.x) / 2, (s.y + g.y) / 2)
+            size = max(abs(g.x - s.x), abs(g.y - s.y)) + 300.0
+            self.ground = scene.add_grid(
+                "/ground",
+                size,
+                size,
+                plane="xy",
+                cell_size=10.0,
+                section_size=50.0,
+                position=(*centre, 0.0),
+            )
+            self.goal = scene.add_line_segments(
+                "/goal/arrow",
+                geo.goal_arrow(g.x, g.y, g.phi_g),
+                (220, 0, 160),
+                thickness=5.0,
+                thickness_units="screen",
+            )
+            scene.add_icosphere(
+                "/goal/marker",
+                radius=g.tolerance,
+                color=(220, 0, 160),
+                position=(g.x, g.y, 0.0),
+                opacity=0.35,
+            )
+            scene.add_label("/goal/label", "goal", position=(g.x, g.y, 3.0))
+            for i, polygon in enumerate(scenario.world().obstacles):
+                self._add_obstacle(i, polygon)
+
+    def _add_obstacle(self, i: int, polygon) -> None:
+        c = polygon.centroid
+        gizmo = self.server.scene.add_transform_controls(
+            f"/obstacles/o{i}",
+            scale=6.0,
+            active_axes=(True, True, False),
+            depth_test=False,
+            position=(c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5),
+        )
+        vertices, faces = geo.prism(polygon, (c.x, c.y))
+        vertices[:, 2] -= geo.OBSTACLE_HEIGHT + 0.5
+        prism = self.server.scene.add_mesh_simple(
+            f"/obstacles/o{i}/prism", vertices, faces, color=(110, 110, 120)
+        )
+        self.origins.append((c.x, c.y))
+
+        @gizmo.on_update
+        def _(event) -> None:
+            if getattr(event, "phase", "end") == "end":
+                self.drop(i)
+
+        @prism.on_click
+        def _(_event) -> None:
+            self.on_clicked(i)
+
+        self.obstacles.append((gizmo, prism))
+
+    def drop(self, i: int) -> None:
+        """Obstacle ``i``'s gizmo was let go: report its shift and turn since it was drawn."""
+        gizmo = self.obstacles[i][0]
+        x0, y0 = self.origins[i]
+        p = gizmo.position
+        yaw = vtf.SO3(np.asarray(gizmo.wxyz)).as_rpy_radians().yaw
+        self.on_moved(i, (float(p[0] - x0), float(p[1] - y0)), float(yaw))
+
+    # -- live ---------------------------------------------------------------------------------
+    def update(self, view: View) -> None:
+        s = view.state
+        wxyz = vtf.SO3.from_rpy_radians(s.phi, s.theta, s.psi).wxyz
+        with self.server.atomic():
+            self.truck.position = (s.X, s.Y, s.z_s)
+            self.truck.wxyz = wxyz
+            if len(view.path) > 1:
+                self.path.points = geo.path_segments(np.array(view.path), 0.15)
+        if view.frame is not None and view.cycle != self._drawn_cycle:
+            self._drawn_cycle = view.cycle
+            self._show_frame(view)
+
+    def _show_frame(self, view: View) -> None:
+        frame = view.frame
+        plan = frame.plan
+        chosen = plan.best.sequence if plan.best is not None else None
+        meshes = geo.region_meshes(frame.region, chosen)
+        rays, colours = geo.ray_segments(frame.scan)
+        others = [
+            c.trajectory
+            for i, c in enumerate(plan.candidates)
+            if c.success and i != plan.chosen and c.trajectory is not None
+        ]
+        failed = [
+            c.trajectory for c in plan.candidates if not c.success and c.trajectory is not None
+        ]
+        with self.server.atomic():
+            self.rays.points = rays
+            self.rays.colors = colours
+            for key, (vertices, faces) in meshes.items():
+                self.regions[key].vertices = vertices
+                self.regions[key].faces = faces
+            self.outlines.points = geo.outline_segments(frame.region)
+            self.candidates["chosen"].points = geo.trajectory_segments([plan.trajectory], 0.4)
+            self.candidates["other"].points = geo.trajectory_segments(others, 0.35)
+            self.candidates["failed"].points = geo.trajectory_segments(failed, 0.3)

@@ -1,0 +1,97 @@
+"""The web planner in-process: a real viser server on a free port, no browser."""
+
+import math
+import time
+
+import pytest
+
+from agv_core.sim.scenario import load
+from app.panel import WEIGHT_SLIDERS
+from app.server import DEFAULT_SCENARIO, PlannerApp
+
+
+def wait_for(condition, timeout: float = 30.0, what: str = "condition") -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.fixture
+def app():
+    planner = PlannerApp(load(DEFAULT_SCENARIO), port=0)
+    planner.start()
+    yield planner
+    planner.stop()
+
+
+def test_every_slider_reaches_the_planner(app):
+    for w in WEIGHT_SLIDERS:
+        handle = app.panel.weights[w.name]
+        target = round((w.low + w.high) / 2 + 0.3, 1)
+        handle.value = target
+        wait_for(
+            lambda w=w, target=target: math.isclose(
+                getattr(app.runner.sim.planner.settings.weights, w.name), 10.0**target, rel_tol=1e-9
+            ),
+            what=f"{w.name} in the planner",
+        )
+    app.panel.U_threshold.value = 12.5
+    wait_for(lambda: app.runner.sim.planner.settings.U_threshold == 12.5, what="U_threshold")
+
+
+def test_a_drag_handler_call_moves_the_obstacle_in_the_world(app):
+    before = app.runner.sim.world.obstacles[0].centroid
+    gizmo = app.scene.obstacles[0][0]
+    x, y, z = gizmo.position
+    gizmo.position = (x + 7.0, y - 3.0, z)
+    app.scene.drop(0)
+    wait_for(lambda: app.runner.sim.world.obstacles[0].centroid.x == pytest.approx(before.x + 7.0))
+    after = app.runner.sim.world.obstacles[0].centroid
+    assert after.y == pytest.approx(before.y - 3.0)
+    assert app.runner.sim.world.obstacles[0].area == pytest.approx(
+        load(DEFAULT_SCENARIO).world().obstacles[0].area
+    )
+
+
+def test_reset_restores_the_scenario(app):
+    app.runner.play()
+    wait_for(lambda: app.runner.view().t > 1.0, 60, "the truck to drive")
+    app.runner.reset()
+    start = load(DEFAULT_SCENARIO).start
+    wait_for(lambda: app.runner.view().t == 0.0, what="the reset")
+    state = app.runner.view().state
+    assert (state.front_x, state.front_y) == pytest.approx((start.x, start.y), abs=1e-6)
+    assert state.u == pytest.approx(start.speed)
+    assert not app.runner.playing
+
+
+def test_a_bad_upload_notifies_and_changes_nothing(app):
+    before = app.runner.scenario
+    notes = []
+    ok = app.upload("bad.toml", b"[start]\nx = nan\n", lambda *n: notes.append(n))
+    assert not ok
+    assert notes and notes[0][0] == "Scenario refused" and "bad.toml" in notes[0][1]
+    assert app.runner.scenario is before
+    ok = app.upload("binary.toml", b"\xff\xfe\x00", lambda *n: notes.append(n))
+    assert not ok and app.runner.scenario is before
+
+
+def test_stepping_after_a_collision_does_not_crash(app):
+    state = app.runner.view().state
+    truck = (state.front_x, state.front_y)
+    gizmo = app.scene.obstacles[0][0]
+    x0, y0 = app.scene.origins[0]
+    x, y, z = gizmo.position
+    gizmo.position = (x + truck[0] - x0, y + truck[1] - y0 - 1.0, z)
+    app.scene.drop(0)
+    wait_for(lambda: app.runner.sim.outcome == "collision", what="the collision")
+    for _ in range(3):
+        app.runner.step()
+    time.sleep(0.3)
+    assert app.runner._thread.is_alive()
+    assert app.runner.view().outcome == "collision"
+    app.runner.reset()
+    wait_for(lambda: app.runner.sim.outcome == "running", what="reset to recover")

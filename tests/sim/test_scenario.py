@@ -1,0 +1,129 @@
+"""Scenario files: a good one round-trips, every kind of bad one is refused naming the field."""
+
+import math
+
+import pytest
+
+from agv_core.sim import scenario as sc
+
+GOOD = """
+name = "demo"
+[start]
+x = 400.0
+y = 100.0
+heading_deg = 90.0
+speed = 20.0
+[goal]
+x = 400.0
+y = 650.0
+approach_deg = 90.0
+tolerance = 5.0
+[[obstacles]]
+polygon = [[380.0, 300.0], [420.0, 300.0], [420.0, 310.0], [380.0, 310.0]]
+[[obstacles]]
+circle = { center = [450.0, 420.0], radius = 8.0 }
+[lidar]
+range = 90.0
+[planner]
+U_threshold = 15.0
+w_t = 0.1
+margin_buffer = 0.8
+[sim]
+max_time = 45.0
+"""
+
+
+def test_a_good_file_loads_with_its_values(tmp_path):
+    path = tmp_path / "field.toml"
+    path.write_text(GOOD)
+    s = sc.load(path)
+    assert s.name == "demo"
+    assert (s.start.x, s.start.y, s.start.speed) == (400.0, 100.0, 20.0)
+    assert s.start.psi == pytest.approx(math.pi / 2)
+    assert s.goal.phi_g == pytest.approx(math.pi / 2)
+    assert len(s.obstacles) == 2 and s.max_time == 45.0
+    assert s.world().obstacles[0].area == pytest.approx(40.0 * 10.0)
+    # The circle's polygon contains the circle (edges tangent to it).
+    assert s.world().obstacles[1].area >= math.pi * 8.0**2
+    settings = s.planner_settings()
+    assert settings.U_threshold == 15.0 and settings.weights.w_t == 0.1
+    assert settings.R_lidar == 90.0
+    assert s.region_settings().margin_buffer == 0.8
+
+
+def test_writing_round_trips(tmp_path):
+    s = sc.parse(GOOD, "good.toml")
+    path = tmp_path / "again.toml"
+    sc.save(s, path)
+    assert sc.load(path) == s
+
+
+def test_name_defaults_to_the_file_stem(tmp_path):
+    path = tmp_path / "my_field.toml"
+    path.write_text(GOOD.replace('name = "demo"\n', ""))
+    assert sc.load(path).name == "my_field"
+
+
+def _bad(text: str) -> sc.ScenarioError:
+    with pytest.raises(sc.ScenarioError) as info:
+        sc.parse(text, "bad.toml")
+    assert str(info.value).startswith("bad.toml: ")
+    assert "\n" not in str(info.value)
+    return info.value
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "where"),
+    [
+        ("[goal]\nx = 400.0\ny = 650.0\n", "[gaol]\nx = 400.0\ny = 650.0\n", "gaol"),
+        ("speed = 20.0", 'speed = "fast"', "start.speed"),
+        ("speed = 20.0", "speed = nan", "start.speed"),
+        ("tolerance = 5.0", "tolerance = inf", "goal.tolerance"),
+        ("speed = 20.0", "speed = -1.0", "start.speed"),
+        (
+            "[420.0, 300.0], [420.0, 310.0], [380.0, 310.0]]",
+            "[420.0, 300.0]]",
+            "obstacles[0].polygon",
+        ),
+        (
+            "[420.0, 310.0], [380.0, 310.0]]",
+            "[380.0, 310.0], [420.0, 310.0]]",
+            "obstacles[0].polygon",
+        ),
+        ("radius = 8.0", "radius = 0.0", "obstacles[1].circle.radius"),
+        ("w_t = 0.1", "w_tt = 0.1", "planner.w_tt"),
+        ("w_t = 0.1", "w_t = -0.1", "planner"),
+        ("max_time = 45.0", "max_time = 45.0\nsteps = 3", "sim.steps"),
+        ("[lidar]\nrange = 90.0", "[lidar]\nrange = 90.0\nfov = 1", "lidar.fov"),
+    ],
+)
+def test_bad_files_are_refused_naming_the_field(old, new, where):
+    assert old in GOOD
+    error = _bad(GOOD.replace(old, new))
+    assert error.where == where
+
+
+def test_missing_section_is_named():
+    start = GOOD.index("[start]")
+    end = GOOD.index("[goal]")
+    assert _bad(GOOD[:start] + GOOD[end:]).where == "start"
+
+
+def test_not_toml_is_refused():
+    assert "not valid TOML" in str(_bad("this is = = not toml"))
+
+
+def test_start_touching_an_obstacle_is_refused():
+    # The truck's body reaches 0.9 m ahead of the planning point: 299.5 puts it into the wall.
+    error = _bad(GOOD.replace("y = 100.0", "y = 299.5", 1))
+    assert error.where == "start" and "obstacles[0]" in error.problem
+
+
+def test_goal_inside_an_obstacle_is_refused():
+    error = _bad(GOOD.replace("y = 650.0", "y = 305.0"))
+    assert error.where == "goal"
+
+
+def test_unreadable_file_names_it(tmp_path):
+    with pytest.raises(sc.ScenarioError, match=r"missing\.toml"):
+        sc.load(tmp_path / "missing.toml")
