@@ -16,6 +16,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Literal
 
+import numpy as np
+
 from agv_core.planning.halfplanes import union_test
 from agv_core.planning.plan import Goal, Plan, PlanningState
 from agv_core.planning.planner import Planner
@@ -40,6 +42,10 @@ SLOWER_SPEEDS = (0.75, 0.5, 0.3)
 
 
 _CACHES: dict[VehicleParams, SolverCache] = {}
+
+
+def _nowhere(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.zeros(np.shape(np.atleast_1d(x)), dtype=bool)
 
 
 def shared_cache(vehicle: VehicleParams) -> SolverCache:
@@ -124,8 +130,16 @@ class Simulation:
 
     @property
     def goal(self) -> Goal:
+        """The goal the planner aims at: a point one LIDAR range beyond the target on its
+        approach line.
+
+        The truck is to pass through the target from phi_g (paper section 4), not to stop
+        there: aimed at the target itself, s_T/s_0 (Eq. 26) would make every plan near the end
+        brake to end on it. The approach line of I2 (Eq. 30) is the same line.
+        """
         g = self.scenario.goal
-        return Goal(g.x, g.y, g.phi_g)
+        ahead = self.planner.settings.R_lidar
+        return Goal(g.x + ahead * math.cos(g.phi_g), g.y + ahead * math.sin(g.phi_g), g.phi_g)
 
     # -- one cycle ---------------------------------------------------------------------------
     def cycle(self, on_step: Callable[[PlantState], None] | None = None) -> Frame:
@@ -197,7 +211,8 @@ class Simulation:
             initial = replace(initial, U_carry=self.scenario.start.speed, a_x_carry=0.0)
         sequences = [[region.sub_regions[i] for i in seq.indices] for seq in region.sequences]
         labels = [seq.indices for seq in region.sequences]
-        safe = union_test(region.sub_regions)
+        # With no way on (no feasible opening) the rest of the previous plan leads nowhere: brake.
+        safe = union_test(region.sub_regions) if sequences else _nowhere
         return self.planner.plan(initial, sequences, self.goal, safe_region=safe, labels=labels)
 
     def _execute(self, plan: Plan, on_step: Callable[[PlantState], None] | None) -> None:

@@ -1,0 +1,53 @@
+"""The real closed loop (14-DoF plant, LIDAR, regions, planner, driver) on the shipped fields."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.scenario import load
+
+FIELDS = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
+
+
+def run(name: str, mode: str) -> tuple[dict, Simulation]:
+    sim = Simulation(load(FIELDS / f"{name}.toml"), mode)
+    return sim.run(), sim
+
+
+@pytest.fixture(scope="module")
+def scenario_1():
+    return {mode: run("paper_s1", mode) for mode in ("variable", "constant")}
+
+
+def test_scenario_1_both_modes_reach_the_goal_safely(scenario_1):
+    for summary, _ in scenario_1.values():
+        assert summary["outcome"] == "reached"
+        assert summary["min_clearance_m"] > 0.0
+        assert summary["min_fz_n"] > 0.0
+
+
+def test_scenario_1_variable_speed_is_at_least_5_percent_faster(scenario_1):
+    variable = scenario_1["variable"][0]["time_to_goal_s"]
+    constant = scenario_1["constant"][0]["time_to_goal_s"]
+    assert variable <= 0.95 * constant
+
+
+def test_scenario_1_constant_speed_stays_near_its_set_speed(scenario_1):
+    _, sim = scenario_1["constant"]
+    speed = sim.trace.column("U")
+    assert np.max(np.abs(speed - sim.scenario.start.speed)) < 0.5
+
+
+def test_scenario_2_steering_alone_fails():
+    summary, _ = run("paper_s2", "constant")
+    assert summary["outcome"] != "reached"
+    assert summary["outcome"] in ("collision", "lift_off", "stuck", "timeout")
+
+
+def test_the_dead_end_ends_in_an_outcome_without_hitting_the_wall():
+    summary, sim = run("dead_end", "variable")
+    assert summary["outcome"] == "stuck"
+    assert summary["min_clearance_m"] > 1.0
+    assert sim.trace.column("U")[-1] < 0.5
