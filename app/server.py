@@ -119,8 +119,8 @@ class PlannerApp:
         self.updates += 1
 
     def _camera(self, client: viser.ClientHandle) -> None:
-        s = self.runner.scenario.start
-        chase_camera(client, s.x, s.y, s.psi)
+        s = self.runner.view().state
+        chase_camera(client, s.front_x, s.front_y, s.psi)
 
     def _notify(self, message: str) -> None:
         """Log an error and show it in every browser tab."""

@@ -36,11 +36,16 @@ def main() -> None:
         browser = launch(p)
         page = open_planner(browser, app.port, 1280, 760)
         s = app.runner.view().state
-        for client in app.server.get_clients().values():
-            chase_camera(client, s.front_x, s.front_y, s.psi, behind=40.0, height=45.0)
         page.wait_for_function(
             "() => window.__viserMutable && '/truck' in window.__viserMutable.nodeRefFromName"
         )
+        for _ in range(20):  # the connect handler may still move the camera: set it until it stays
+            for client in app.server.get_clients().values():
+                chase_camera(client, s.front_x, s.front_y, s.psi, behind=30.0, height=32.0)
+            next_frames(page, 3)
+            height = page.evaluate("() => window.__viserMutable.camera.position.y")
+            if abs(height - 32.0) < 0.5:
+                break
         next_frames(page, 8)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(args.out))
