@@ -44,6 +44,20 @@ SLOWER_SPEEDS = (0.75, 0.5, 0.3)
 _CACHES: dict[VehicleParams, SolverCache] = {}
 
 
+def vehicle_region_settings(settings: RegionSettings, v: VehicleParams) -> RegionSettings:
+    """The processor's copy of the truck's numbers, taken from the vehicle the loop drives."""
+    return replace(
+        settings,
+        truck_width=v.width,
+        truck_length=v.length,
+        wheelbase=v.wheelbase,
+        delta_max_deg=v.delta_max_deg,
+        F_zr0=v.F_zr0,
+        F_z_threshold=v.F_z_threshold,
+        K_zyr=v.K_zyr,
+    )
+
+
 def _nowhere(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.zeros(np.shape(np.atleast_1d(x)), dtype=bool)
 
@@ -89,7 +103,9 @@ class Simulation:
         settings = replace(scenario.planner_settings(planner_settings), mode=mode)
         self.planner = Planner(settings, self.vehicle, cache=shared_cache(self.vehicle))
         self.planner.warm_up()
-        self.region_settings = scenario.region_settings(region_settings)
+        self.region_settings = vehicle_region_settings(
+            scenario.region_settings(region_settings), self.vehicle
+        )
         self.driver = Driver(self.vehicle)
         self.world = scenario.world()
         self.reset()
