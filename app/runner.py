@@ -11,6 +11,7 @@ reported through ``on_error`` and the run goes on.
 from __future__ import annotations
 
 import bisect
+import math
 import queue
 import threading
 import time
@@ -25,6 +26,9 @@ from agv_core.vehicle.plant import PlantState
 
 Change = Callable[[Simulation], None]
 LOOKAHEAD_S = 0.5
+HISTORY_S = 30.0  # plant states kept for the live plots
+PATH_STEP_S = 0.1  # the driven path keeps a point this often
+KEPT_FRAMES = 3
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,7 @@ class View:
 
     t: float
     state: PlantState
+    pose: tuple[float, float, float, float, float, float]  # X, Y, z, roll, pitch, yaw at t
     frame: Frame | None
     outcome: str
     playing: bool
@@ -127,7 +132,8 @@ class Runner:
         with self._lock:
             self._states.extend(states)
             self._times.extend(s.t for s in states)
-            self._frames.append(frame)
+            self._frames = [*self._frames[-(KEPT_FRAMES - 1) :], frame]
+            self._forget(self._display_t(time.perf_counter()))
             self._cycles += 1
             if not self.playing:
                 self._anchor(self._buffer_end())
@@ -138,10 +144,23 @@ class Runner:
         self._states: list[PlantState] = [start]
         self._times: list[float] = [start.t]
         self._frames: list[Frame] = []
+        self._path: list[tuple[float, float]] = [(start.front_x, start.front_y)]
+        self._path_t = start.t
         self._cycles = 0
         self._step_requested = False
         self._anchor_wall = time.perf_counter()
         self._anchor_t = start.t
+
+    def _forget(self, shown_t: float) -> None:
+        """Drop plant states older than the plots show, keeping the driven path (thinned)."""
+        for state in self._states:
+            if state.t > self._path_t + PATH_STEP_S and state.t <= shown_t:
+                self._path.append((state.front_x, state.front_y))
+                self._path_t = state.t
+        cut = bisect.bisect_left(self._times, shown_t - HISTORY_S) - 1
+        if cut > 0:
+            del self._states[:cut]
+            del self._times[:cut]
 
     def _buffer_end(self) -> float:
         return self._times[-1]
@@ -153,6 +172,22 @@ class Runner:
         if not self.playing:
             return min(self._anchor_t, self._buffer_end())
         return self._anchor_t + (now - self._anchor_wall) * self.speed
+
+    def _pose(self, i: int, t: float) -> tuple[float, float, float, float, float, float]:
+        """The sprung mass's pose at time t, linear between the plant steps around it."""
+        a = self._states[i]
+        b = self._states[min(i + 1, len(self._states) - 1)]
+        span = b.t - a.t
+        w = 0.0 if span <= 0 else min(max((t - a.t) / span, 0.0), 1.0)
+        dpsi = math.atan2(math.sin(b.psi - a.psi), math.cos(b.psi - a.psi))
+        return (
+            a.X + w * (b.X - a.X),
+            a.Y + w * (b.Y - a.Y),
+            a.z_s + w * (b.z_s - a.z_s),
+            a.phi + w * (b.phi - a.phi),
+            a.theta + w * (b.theta - a.theta),
+            a.psi + w * dpsi,
+        )
 
     def view(self, now: float | None = None) -> View:
         """The scene at wall time ``now``: pose interpolated, the newest frame already reached."""
@@ -166,17 +201,20 @@ class Runner:
                 self._anchor(end)
             i = bisect.bisect_right(self._times, t) - 1
             state = self._states[max(i, 0)]
+            pose = self._pose(max(i, 0), t)
             frame = next((f for f in reversed(self._frames) if f.t - 0.5 <= t + 1e-9), None)
             shown = self._states[: max(i, 0) + 1]
+            path = [*self._path, (state.front_x, state.front_y)]
             view = View(
                 t=t,
                 state=state,
+                pose=pose,
                 frame=frame,
                 outcome=self.sim.outcome if t >= end - 1e-9 else "running",
                 playing=self.playing,
                 lagging=lagging,
-                path=tuple((s.front_x, s.front_y) for s in shown[::5]),
-                history=tuple(shown[-1500:]),
+                path=tuple(path),
+                history=tuple(shown),
                 scenario=self.scenario,
                 mode=self.sim.mode,
                 settings=self.sim.planner.settings,
@@ -209,8 +247,8 @@ class Runner:
             self._anchor(min(self._display_t(time.perf_counter()), self._buffer_end()))
             self.speed = speed
 
-    def reset(self, mode: str | None = None) -> None:
-        """Start over on the current field, paused; keeps the GUI's settings.
+    def reset(self, mode: str | None = None, play: bool = False) -> None:
+        """Start over on the current field (paused unless ``play``); keeps the GUI's settings.
 
         If an edited obstacle covers the start, the field of the loaded scenario comes back.
         """
@@ -221,6 +259,8 @@ class Runner:
                 field = self.original
                 self._on_error("the start is blocked: the scenario's own field was restored")
             self._replace_sim(Simulation(field, mode or sim.mode), sim.planner.settings)
+            if play:
+                self.play()
 
         self.post(apply)
 

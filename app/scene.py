@@ -160,10 +160,10 @@ class Scene:
 
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
-        s = view.state
-        wxyz = vtf.SO3.from_rpy_radians(s.phi, s.theta, s.psi).wxyz
+        X, Y, z, roll, pitch, yaw = view.pose
+        wxyz = vtf.SO3.from_rpy_radians(roll, pitch, yaw).wxyz
         with self.server.atomic():
-            self.truck.position = (s.X, s.Y, s.z_s)
+            self.truck.position = (X, Y, z)
             self.truck.wxyz = wxyz
             if len(view.path) > 1:
                 self.path.points = geo.path_segments(np.array(view.path), 0.15)

@@ -60,9 +60,10 @@ def main() -> None:
                 sim_seconds += view.t - last_t
             last_t = view.t
             if app.runner.sim.outcome != "running" and view.t >= app.runner.sim.t - 1e-9:
-                app.runner.reset()
-                time.sleep(0.5)
-                app.runner.play()
+                old = app.runner.sim
+                app.runner.reset(play=True)
+                while app.runner.sim is old:
+                    time.sleep(0.05)
                 last_t, resets = 0.0, resets + 1
         wall = time.perf_counter() - wall_start
         result = {

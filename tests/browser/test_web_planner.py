@@ -96,6 +96,19 @@ def test_the_scene_graph_holds_the_planner_objects(session):
     assert counts == 3
 
 
+def test_a_second_tab_sees_the_same_scene(session):
+    app, page, _ = session
+    second = open_planner(page.context.browser, app.port, 640, 400)
+    second.wait_for_function(
+        "(names) => window.__viserMutable"
+        " && names.every(n => n in window.__viserMutable.nodeRefFromName)",
+        arg=list(SCENE_NODES),
+        timeout=60000,
+    )
+    assert len(app.server.get_clients()) == 2
+    second.close()
+
+
 def test_a_slider_moved_with_the_keyboard_changes_the_planner(session):
     app, page, _ = session
     assert page.evaluate(SLIDER_NEAR_LABEL, "U_threshold")
