@@ -2,7 +2,8 @@
 
     python bench/serve_soak.py [--minutes 10] [--scenario PATH] [--json PATH]
 
-Prints the resident memory at the start (after the first replans) and at the end, the scene
+Prints the resident memory at the start (after a first whole run of the field has built the
+solver shapes it needs) and at the end, and every minute in between, the scene
 update rate, the real-time factor (simulated seconds per wall second while playing) and how
 many errors were logged. When a run ends (goal, collision...) it is reset and played again.
 Targets: RSS growth <= 10 %, update rate >= 10 Hz, no exception.
@@ -49,12 +50,23 @@ def main() -> None:
             on_page=lambda page: page.on("pageerror", lambda e: errors.append(f"page: {e}")),
         )
         app.runner.play()
-        time.sleep(20.0)
+        # Warm-up: one whole run of the field, so that the solver shapes it needs are built.
+        first = app.runner.sim
+        while app.runner.sim is first:
+            if first.outcome != "running":
+                app.runner.reset(play=True)
+            time.sleep(0.5)
+        time.sleep(5.0)
         rss_start, updates_start, wall_start = rss_mb(), app.updates, time.perf_counter()
+        next_report = wall_start + 60.0
         sim_seconds, last_t, resets = 0.0, app.runner.view().t, 0
         end = wall_start + args.minutes * 60.0
         while time.perf_counter() < end:
             time.sleep(1.0)
+            if time.perf_counter() >= next_report:
+                minute = round((time.perf_counter() - wall_start) / 60.0)
+                print(f"minute {minute:3d}: RSS {rss_mb():7.1f} MB", flush=True)
+                next_report += 60.0
             view = app.runner.view()
             if view.t >= last_t:
                 sim_seconds += view.t - last_t
