@@ -20,6 +20,8 @@ from app.runner import Runner, View
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "assets" / "scenarios"
 PLOT_WINDOW_S = 30.0
+PLOT_HZ = 2.0  # plot updates a second (each sends the whole window)
+PLOT_EVERY = 5  # plot every 5th plant step (0.1 s)
 
 
 @dataclass(frozen=True)
@@ -171,11 +173,11 @@ class Panel:
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
         self.readout.content = readout(view)
-        key = (round(view.t, 1), view.cycle)
+        key = (round(view.t * PLOT_HZ), view.cycle)
         if key == self._plotted or not view.history:
             return
         self._plotted = key
-        h = [s for s in view.history if s.t >= view.t - PLOT_WINDOW_S]
+        h = [s for s in view.history if s.t >= view.t - PLOT_WINDOW_S][::PLOT_EVERY]
         t = np.array([s.t for s in h])
         self.plot_speed.data = (t, np.array([s.u for s in h]))
         self.plot_steer.data = (t, np.degrees([s.delta for s in h]))

@@ -29,6 +29,7 @@ TRAJECTORY_STYLE = {  # colour, width in pixels
     "other": ((40, 110, 255), 2.0),
     "failed": ((150, 150, 150), 1.0),
 }
+PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[int, tuple[float, float], float], None]
 ObstacleClicked = Callable[[int], None]
 
@@ -72,6 +73,7 @@ class Scene:
         self.ground = None
         self.goal = None
         self._drawn_cycle = -1
+        self._path_t = -1.0
         self._field_key: tuple | None = None
 
     def _lines(self, name: str, colour: tuple[int, int, int], width: float):
@@ -165,7 +167,8 @@ class Scene:
         with self.server.atomic():
             self.truck.position = (X, Y, z)
             self.truck.wxyz = wxyz
-            if len(view.path) > 1:
+            if len(view.path) > 1 and abs(view.t - self._path_t) >= PATH_PERIOD_S:
+                self._path_t = view.t
                 self.path.points = geo.path_segments(np.array(view.path), 0.15)
         if view.frame is not None and view.cycle != self._drawn_cycle:
             self._drawn_cycle = view.cycle
