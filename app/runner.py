@@ -202,7 +202,7 @@ class Runner:
             i = bisect.bisect_right(self._times, t) - 1
             state = self._states[max(i, 0)]
             pose = self._pose(max(i, 0), t)
-            frame = next((f for f in reversed(self._frames) if f.t - 0.5 <= t + 1e-9), None)
+            frame = next((f for f in reversed(self._frames) if f.t_start <= t + 1e-9), None)
             shown = self._states[: max(i, 0) + 1]
             path = [*self._path, (state.front_x, state.front_y)]
             view = View(
@@ -255,7 +255,7 @@ class Runner:
 
         def apply(sim: Simulation) -> None:
             field = self.scenario
-            if field.blocks_start():
+            if field.start_blockers():
                 field = self.original
                 self._on_error("the start is blocked: the scenario's own field was restored")
             self._replace_sim(Simulation(field, mode or sim.mode), sim.planner.settings)

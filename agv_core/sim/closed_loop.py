@@ -28,7 +28,7 @@ from agv_core.regions.settings import RegionSettings
 from agv_core.regions.types import SafeRegion
 from agv_core.sensing.lidar import ObstacleSet, Scan, scan
 from agv_core.sim.scenario import Scenario
-from agv_core.sim.trace import ReplanRecord, Trace, summary
+from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.driver import Driver, Reference
 from agv_core.vehicle.params import VehicleParams
@@ -74,6 +74,7 @@ class Frame:
     """A snapshot of the loop after a cycle (immutable: safe to hand to a drawing thread)."""
 
     t: float
+    t_start: float  # when the cycle scanned and planned
     state: PlantState
     scan: Scan
     region: SafeRegion
@@ -173,12 +174,13 @@ class Simulation:
             self.outcome = "stuck"
         self.frame = Frame(
             self.t,
+            state.t,
             self.plant.state,
             sensed,
             region,
             plan,
             self.outcome,
-            self._clearance(self.plant.state),
+            self.trace.rows[-1][STEP_COLUMNS.index("clearance")],
         )
         return self.frame
 
@@ -250,11 +252,6 @@ class Simulation:
                 on_step(new)
             if self.outcome != "running":
                 return
-
-    def _clearance(self, state: PlantState) -> float:
-        return self.world.clearance(
-            footprint(state.front_x, state.front_y, state.psi, self.vehicle)
-        )
 
     def _record_step(self, s: PlantState, inputs: PlantInputs) -> None:
         body = footprint(s.front_x, s.front_y, s.psi, self.vehicle)

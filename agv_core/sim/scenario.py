@@ -122,10 +122,10 @@ class Scenario:
             base, R_lidar=self.lidar.range, weights=replace(base.weights, **weights), **top
         )
 
-    def blocks_start(self) -> bool:
-        """True if an obstacle touches the truck's body at the start."""
+    def start_blockers(self) -> tuple[int, ...]:
+        """Indices of the obstacles that touch the truck's body at the start."""
         s = self.start
-        return bool(self.world().colliding(footprint(s.x, s.y, s.psi, VehicleParams())))
+        return self.world().colliding(footprint(s.x, s.y, s.psi, VehicleParams()))
 
     def region_settings(self, base: RegionSettings | None = None) -> RegionSettings:
         base = base or RegionSettings()
@@ -320,12 +320,10 @@ def _check_settings(scenario: Scenario, source: str) -> None:
 
 
 def _check_placement(scenario: Scenario, source: str) -> None:
-    world = scenario.world()
-    body = footprint(scenario.start.x, scenario.start.y, scenario.start.psi, VehicleParams())
-    hit = world.colliding(body)
-    if hit:  # the same test as Scenario.blocks_start, naming the obstacle
+    hit = scenario.start_blockers()
+    if hit:
         raise ScenarioError(source, "start", f"the truck at the start touches obstacles[{hit[0]}]")
-    inside = world.contains_point(scenario.goal.x, scenario.goal.y)
+    inside = scenario.world().contains_point(scenario.goal.x, scenario.goal.y)
     if inside:
         raise ScenarioError(source, "goal", f"the goal lies inside obstacles[{inside[0]}]")
 
