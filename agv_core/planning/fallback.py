@@ -1,4 +1,10 @@
-"""What the vehicle does when no candidate succeeds: the previous plan's rest, or braking."""
+"""What the vehicle does when no candidate succeeds: the previous plan's rest, or braking.
+
+In order: the rest of the previous plan if it was an OCP solution and stays in the new safe
+region (the next replan may well succeed); else full braking along the previous plan's path if
+that stays in the region (the truck keeps steering where the last good plan steered, e.g.
+through a gap); else full braking with the wheel straightened.
+"""
 
 from __future__ import annotations
 
@@ -25,11 +31,15 @@ def reusable_rest(
     return rest if bool(np.all(safe(rest.x, rest.y))) else None
 
 
-def _braking_controls(xi: np.ndarray, p: VehicleParams) -> np.ndarray:
-    """s_f straightens the wheel, J_x drives a_x to the envelope's a_x,min(U) (Eq. 25)."""
+STEER_GAIN = 2.0  # [1/s]: steering-angle error to steering rate, clipped to s_max
+LOOKAHEAD, LOOKAHEAD_TIME = 4.0, 0.5  # [m], [s]: pure-pursuit lookahead max(4 m, 0.5 s U)
+
+
+def _braking_controls(xi: np.ndarray, p: VehicleParams, delta_target: float) -> np.ndarray:
+    """s_f turns the wheel to ``delta_target``, J_x drives a_x to a_x,min(U) (Eq. 7, 25)."""
     U, delta_f, a_x = xi[3], xi[6], xi[7]
     a_target = a_x_min(U, p.envelope) if U > U_STOPPED else 0.0
-    s_f = np.clip(-2.0 * delta_f, -p.s_max, p.s_max)
+    s_f = np.clip(STEER_GAIN * (delta_target - delta_f), -p.s_max, p.s_max)
     J_x = np.clip(10.0 * (a_target - a_x), -p.J_max, p.J_max)
     return np.array([s_f, J_x])
 
@@ -40,13 +50,39 @@ def braking_time(state: PlanningState, p: VehicleParams, settings: PlannerSettin
     return min(settings.T_p_max, state.U_carry / a_min + a_min / p.J_max + 1.0)
 
 
+def _distance(path: Trajectory) -> np.ndarray:
+    """Distance travelled along a sampled trajectory at its sample times."""
+    speed = np.hypot(np.diff(path.x), np.diff(path.y))
+    return np.concatenate(([0.0], np.cumsum(speed)))
+
+
+def _pursuit(xi: np.ndarray, along: tuple, travelled: float, p: VehicleParams) -> float:
+    """Pure-pursuit steering angle towards the path point LOOKAHEAD m beyond ``travelled``."""
+    s, x, y = along
+    ahead = travelled + max(LOOKAHEAD, LOOKAHEAD_TIME * xi[3])
+    tx, ty = np.interp(ahead, s, x), np.interp(ahead, s, y)
+    alpha = np.arctan2(ty - xi[1], tx - xi[0]) - xi[2]
+    alpha = np.arctan2(np.sin(alpha), np.cos(alpha))
+    distance = max(np.hypot(tx - xi[0], ty - xi[1]), 1e-3)
+    return float(np.clip(np.arctan(2.0 * p.wheelbase * np.sin(alpha) / distance),
+                         -p.delta_max, p.delta_max))  # fmt: skip
+
+
 def braking_trajectory(
-    state: PlanningState, p: VehicleParams, duration: float, dt: float = 0.02
+    state: PlanningState,
+    p: VehicleParams,
+    duration: float,
+    dt: float = 0.02,
+    path: Trajectory | None = None,
 ) -> Trajectory:
     """Full braking along the planning model (Eq. 14), world frame, RK4 at step dt.
 
-    Starts from the Eq. (3) state (carried U, a_x, delta_f); U never drops below U_min.
+    Starts from the Eq. (3) state (carried U, a_x, delta_f); U never drops below U_min. With a
+    ``path`` (the previous plan's rest) the wheel steers after it by pure pursuit, so the
+    truck brakes along that path; without one, or past its end, the wheel straightens.
     """
+    along = None if path is None else (_distance(path), path.x, path.y)
+    travelled = 0.0
     xi = np.array(
         [state.x, state.y, state.psi, state.U_carry, state.V, state.r, state.delta_f_carry,
          state.a_x_carry]
@@ -55,7 +91,10 @@ def braking_trajectory(
     out = np.empty((8, n + 1))
     out[:, 0] = xi
     for k in range(n):
-        z = _braking_controls(xi, p)
+        delta_target = 0.0
+        if along is not None and travelled <= along[0][-1]:
+            delta_target = _pursuit(xi, along, travelled, p)
+        z = _braking_controls(xi, p, delta_target)
 
         def f(x: np.ndarray, z: np.ndarray = z) -> np.ndarray:
             return rhs(x, z, p)
@@ -67,5 +106,6 @@ def braking_trajectory(
         xi = xi + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         if xi[3] <= U_STOPPED:
             xi[3], xi[7] = max(xi[3], p.U_min), max(xi[7], 0.0)
+        travelled += float(np.hypot(xi[0] - out[0, k], xi[1] - out[1, k]))
         out[:, k + 1] = xi
     return trajectory_from_states(np.linspace(0.0, n * dt, n + 1), out, p)

@@ -349,16 +349,24 @@ class Planner:
         safe = safe_region or union_test(
             [r for seq in sequences for r in seq], s.max_region_violation
         )
-        previous = None if self.previous is None else self.previous.trajectory
-        rest = reusable_rest(previous, step.elapsed, s.t_exec, safe)
-        if rest is not None:
-            return Plan(
-                candidates, None, rest, commands_from(rest, s.t_exec), True,
-                "no candidate succeeded: reusing the rest of the previous plan",
-            )  # fmt: skip
-        braking = braking_trajectory(
-            step.state, self.vehicle, braking_time(step.state, self.vehicle, s)
-        )
+        previous = self.previous
+        if previous is not None and not previous.is_fallback:
+            rest = reusable_rest(previous.trajectory, step.elapsed, s.t_exec, safe)
+            if rest is not None:
+                return Plan(
+                    candidates, None, rest, commands_from(rest, s.t_exec), True,
+                    "no candidate succeeded: reusing the rest of the previous plan",
+                )  # fmt: skip
+        duration = braking_time(step.state, self.vehicle, s)
+        if previous is not None and previous.trajectory.T_p > step.elapsed:
+            path = previous.trajectory.after(step.elapsed)
+            along = braking_trajectory(step.state, self.vehicle, duration, path=path)
+            if bool(np.all(safe(along.x, along.y))):
+                return Plan(
+                    candidates, None, along, commands_from(along, s.t_exec), True,
+                    "no candidate succeeded: braking along the previous plan's path",
+                )  # fmt: skip
+        braking = braking_trajectory(step.state, self.vehicle, duration)
         return Plan(
             candidates, None, braking, commands_from(braking, s.t_exec), True,
             "no candidate succeeded and the previous plan leaves the safe region: braking",

@@ -169,3 +169,57 @@ def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache):
     assert plan.best is not None and not plan.is_fallback
     assert plan.commands.U[0] == pytest.approx(1.0)
     assert plan.trajectory.U.max() > 5.0
+
+
+def _turning_first_plan(planner: Planner):
+    """A solved plan that turns right towards a goal off to the east, inside a wide box."""
+    wide = ConvexRegion.from_rows([(1, 0, 200.0), (-1, 0, 200.0), (0, 1, 200.0), (0, -1, 10.0)])
+    goal = Goal(120.0, 60.0, 0.0)
+    first = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 15.0), [[wide]], goal)
+    assert not first.is_fallback and first.trajectory.x[-1] > 20.0
+    return first, goal
+
+
+def _after_execution(plan):
+    """The planning state where the plan has the truck after t_exec = 0.5 s."""
+    names = ("x", "y", "psi", "U", "V", "r")
+    return PlanningState.measured(*(float(plan.trajectory.at(0.5, k)) for k in names), plan)
+
+
+def _tube(trajectory, width: float):
+    from shapely import contains_xy
+    from shapely.geometry import LineString
+
+    tube = LineString(np.column_stack((trajectory.x, trajectory.y))).buffer(width)
+    return lambda x, y: contains_xy(tube, x, y)
+
+
+def test_a_second_failure_in_a_row_brakes_along_the_last_good_path(cache):
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    first, goal = _turning_first_plan(planner)
+    unreachable = ConvexRegion.from_rows([(-1, 0, -500.0)])  # x >= 500 m
+    safe = _tube(first.trajectory, 2.5)
+    state = _after_execution(first)
+    reuse = planner.plan(state, [[unreachable]], goal, safe_region=safe)
+    assert reuse.is_fallback and "reusing" in reuse.reason
+    state = _after_execution(reuse)
+    brake = planner.plan(state, [[unreachable]], goal, safe_region=safe)
+    # The stale rest is not reused twice: the truck brakes, still turning along the path.
+    assert brake.is_fallback and "braking along" in brake.reason
+    tr = brake.trajectory
+    assert np.all(safe(tr.x, tr.y))
+    assert tr.U[-1] < 1.0 and np.all(np.diff(tr.U[tr.t >= 0.5]) <= 1e-9)
+    assert tr.psi[-1] < state.psi - 0.05  # kept turning right (clockwise) while braking
+
+
+def test_braking_along_the_path_is_refused_when_it_leaves_the_safe_region(cache):
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    first, goal = _turning_first_plan(planner)
+    unreachable = ConvexRegion.from_rows([(-1, 0, -500.0)])
+    state = _after_execution(first)
+    narrow = _tube(first.trajectory.after(0.5), 0.05)  # the rest itself is in, nothing else
+    planner.plan(state, [[unreachable]], goal, safe_region=narrow)
+    state = _after_execution(planner.previous)
+    plan = planner.plan(state, [[unreachable]], goal, safe_region=lambda x, y: y < -1e9)
+    assert plan.is_fallback and plan.reason.endswith(": braking")
+    assert abs(plan.trajectory.delta_f[-1]) < abs(plan.trajectory.delta_f[0]) + 1e-9

@@ -46,6 +46,19 @@ def test_scenario_2_steering_alone_fails():
     assert summary["outcome"] in ("collision", "lift_off", "stuck", "timeout")
 
 
+def test_scenario_2_combined_control_slows_down_and_clears_the_chicane():
+    """Paper Fig. 14: the variable-speed truck slows to about 10 m/s, clears the field with
+    every tire loaded, and speeds up again afterwards."""
+    summary, sim = run("paper_s2", "variable")
+    assert summary["outcome"] == "reached"
+    assert summary["min_clearance_m"] > 0.0
+    assert summary["min_fz_n"] > 0.0
+    assert 5.0 <= summary["min_speed_mps"] <= 15.0
+    speed, y = sim.trace.column("U"), sim.trace.column("y")
+    beyond = y > 400.0  # past the second wall (y = 370-378)
+    assert speed[beyond].max() > speed[beyond].min() + 5.0
+
+
 def test_the_dead_end_ends_in_an_outcome_without_hitting_the_wall():
     summary, sim = run("dead_end", "variable")
     assert summary["outcome"] == "stuck"
