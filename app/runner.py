@@ -23,12 +23,14 @@ from agv_core.planning.settings import PlannerSettings
 from agv_core.sim.closed_loop import Frame, Simulation
 from agv_core.sim.scenario import Scenario
 from agv_core.vehicle.plant import PlantState
+from app.memory import release_freed_memory
 
 Change = Callable[[Simulation], None]
 LOOKAHEAD_S = 0.5
 HISTORY_S = 30.0  # plant states kept for the live plots
 PATH_STEP_S = 0.1  # the driven path keeps a point this often
 KEPT_FRAMES = 3
+TRIM_EVERY_S = 10.0  # wall seconds between handing freed heap memory back (app.memory)
 
 
 @dataclass(frozen=True)
@@ -85,12 +87,16 @@ class Runner:
         self._queue.put(change)
 
     def _loop(self) -> None:
+        trimmed = time.perf_counter()
         while not self._stop.is_set():
             self._apply_changes()
             if self._wants_cycle():
                 self._run_cycle()
             else:
                 self._stop.wait(0.01)
+            if time.perf_counter() - trimmed > TRIM_EVERY_S:
+                release_freed_memory()
+                trimmed = time.perf_counter()
 
     def _apply_changes(self) -> None:
         while True:
