@@ -6,15 +6,24 @@ R(U) that starts at the sensor along the heading reaches exactly the points outs
 circles (radius R(U), centres R(U) to the left and to the right of the sensor). An opening is
 feasible if some point of it lies outside both circles, i.e. the opening is not covered by the two
 turning disks. Everything here is in the sensor frame (x along the heading).
+
+An opening outside the circles may still be out of reach through the sub-regions that lead to
+it: the truck has to turn towards it inside them (a wall close ahead leaves no room for an
+80 m turn at 20 m/s). A forward path with curvature at most 1/R meets each ray from the sensor
+at polar angle theta no nearer than the turning circle does, 2 R sin(theta); the sub-regions of
+a sequence fanning out from the sensor are star-shaped around it. So if the tightest turn
+leaves them before its polar angle reaches the opening, no path reaches it. Braking shrinks R
+on the way: the tightest turn is taken with the truck braking at ``brake_decel`` from the
+start (more than the truck can do while turning, so the test errs towards reachable).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["reachable"]
+__all__ = ["reachable", "turn_reaches"]
 
 
 def _inside_interval(
@@ -67,3 +76,43 @@ def reachable(polygons: Sequence[np.ndarray], turning_radius: float) -> list[boo
     )
     uncovered = np.bincount(owner, weights=~covered, minlength=len(polygons))
     return (uncovered > 0).tolist()
+
+
+def tightest_turn(
+    speed: float,
+    radius_at: Callable[[float], float],
+    decel: float,
+    side: float,
+    length: float,
+    step: float = 0.5,
+) -> np.ndarray:
+    """Points (n, 2) of the tightest braking turn to ``side`` (+1 left, -1 right) from the
+    sensor along the heading, every ``step`` m, up to ``length`` m or half a turn."""
+    d = np.arange(step, length + step, step)
+    speeds = np.sqrt(np.maximum(speed * speed - 2.0 * decel * (d - step), 0.0))
+    curvature = side / np.array([radius_at(u) for u in speeds])
+    psi = np.concatenate(([0.0], np.cumsum(curvature * step)))[:-1]
+    inside = np.abs(psi) < np.pi
+    x, y = np.cumsum(np.cos(psi) * step), np.cumsum(np.sin(psi) * step)
+    return np.column_stack((x, y))[inside]
+
+
+def turn_reaches(
+    regions: Sequence[tuple[np.ndarray, np.ndarray]],
+    span: tuple[float, float],
+    turn: np.ndarray,
+    tol: float,
+) -> bool:
+    """Whether ``turn`` reaches the polar angles ``span`` (the opening, last of ``regions``)
+    before it leaves the union of ``regions`` (normals, offsets; each holding the sensor) by
+    more than ``tol``."""
+    if span[0] <= 0.0 <= span[1] or len(turn) == 0:
+        return True
+    theta = np.arctan2(turn[:, 1], turn[:, 0])
+    arrived = (theta >= span[0]) if span[0] > 0.0 else (theta <= span[1])
+    inside = np.zeros(len(turn), dtype=bool)
+    for normals, offsets in regions:
+        inside |= np.all(turn @ normals.T <= offsets + tol, axis=1)
+    first_out = np.argmin(inside) if not inside.all() else len(turn)
+    first_in = np.argmax(arrived) if arrived.any() else len(turn)
+    return bool(first_in < first_out)

@@ -10,11 +10,11 @@ from collections.abc import Sequence
 import numpy as np
 import shapely
 
-from agv_core.regions.feasibility import reachable
+from agv_core.regions.feasibility import reachable, tightest_turn, turn_reaches
 from agv_core.regions.margin import erode, fov_wedge, free_polygon
 from agv_core.regions.merge import merge_pieces, pair_openings
 from agv_core.regions.partition import Cell, partition
-from agv_core.regions.sequences import direction_score, rank_sequences
+from agv_core.regions.sequences import direction_score, rank_sequences, shortest_paths
 from agv_core.regions.settings import RegionSettings
 from agv_core.regions.simplify import free_boundary
 from agv_core.regions.types import SafeRegion, SubRegion, readonly
@@ -142,6 +142,42 @@ def _feasible(cells: Sequence[Cell], openings: list[int], radius: float) -> list
     return feasible
 
 
+def _reachable_through(
+    cells: Sequence[Cell],
+    nb: Sequence[Sequence[int]],
+    first: int | None,
+    feasible: list[bool],
+    settings: RegionSettings,
+    speed: float,
+    range_max: float,
+) -> list[bool]:
+    """``feasible`` with False for the openings whose fewest sub-regions leading to them the
+    tightest braking turn cannot follow: it must reach the last of the leading run that holds
+    the sensor inside that run (beyond it, behind a corner, the run is not star-shaped)."""
+    if first is None or not settings.reach_test:
+        return feasible
+    paths = shortest_paths(nb, first)
+    out, turns = list(feasible), {}
+    for i, c in enumerate(cells):
+        path = paths.get(i)
+        if c.kind != "opening" or not feasible[i] or path is None:
+            continue
+        run = list(path)
+        while run and not all(cells[k].apex for k in run):
+            run.pop()
+        if len(run) < 2:
+            continue
+        target = cells[run[-1]]
+        side = 1.0 if target.start > 0.0 else -1.0
+        if side not in turns:
+            turns[side] = tightest_turn(speed, settings.turning_radius, settings.brake_decel,
+                                        side, 1.6 * range_max)  # fmt: skip
+        regions = [(cells[k].normals, cells[k].offsets) for k in run]
+        span = (target.start, target.stop)
+        out[i] = turn_reaches(regions, span, turns[side], settings.reach_tol)
+    return out
+
+
 def _world_rings(
     safe: shapely.Geometry, fov: float, range_max: float, sensor: np.ndarray, rot: np.ndarray
 ) -> tuple[np.ndarray, ...]:
@@ -196,6 +232,7 @@ def process(
     openings = [i for i, c in enumerate(cells) if c.kind == "opening"]
     feasible = _feasible(cells, openings, radius)
     first = _first(cells)
+    feasible = _reachable_through(cells, nb, first, feasible, settings, speed, params.range)
     sequences = rank_sequences(
         first,
         nb,

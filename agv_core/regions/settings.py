@@ -32,7 +32,10 @@ class RegionSettings:
     ``mitre_limit`` bounds the mitred corners of the margin; ``merge_loss`` is the area
     fraction a merge of thin pieces may lose.
     Openings narrower than ``min_opening_width`` (m) at their far side are not sequence targets;
-    at most ``max_sequences`` sequences are returned.
+    at most ``max_sequences`` sequences are returned. An opening the tightest turn cannot reach
+    through the sub-regions leading to it, braking at ``brake_decel`` (m/s^2) and leaving them by
+    at most ``reach_tol`` (m), is infeasible too (``feasibility.turn_reaches``; ``reach_test``
+    False leaves only the turning-circle test).
     """
 
     truck_width: float = 2.2
@@ -52,6 +55,9 @@ class RegionSettings:
     merge_loss: float = 0.1
     min_opening_width: float = 2.0
     max_sequences: int = 3
+    reach_test: bool = True
+    brake_decel: float = 5.0
+    reach_tol: float = 0.3
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -62,7 +68,8 @@ class RegionSettings:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"RegionSettings.{name}: must be positive")
-        for name in ("margin_buffer", "jump_threshold", "jump_factor", "steep_factor"):
+        for name in ("margin_buffer", "jump_threshold", "jump_factor", "steep_factor",
+                     "brake_decel", "reach_tol"):  # fmt: skip
             if getattr(self, name) < 0.0:
                 raise ValueError(f"RegionSettings.{name}: must be >= 0")
         if not 0.0 < self.delta_max_deg < 90.0:

@@ -117,6 +117,25 @@ def test_opening_beyond_the_turning_circle_is_infeasible_at_speed_only() -> None
     assert 58.0 < _opening_angle(slow, slow.sequences[0].opening) < 82.0
 
 
+def test_an_opening_out_of_the_turning_circles_is_out_of_reach_behind_a_near_wall() -> None:
+    # A wall 24 m ahead spans +-35 deg; beyond its ends the openings reach 94 m at 36 deg, outside
+    # the 80 m turning circles of 20 m/s, but turning there would take the truck through the
+    # wall: even braking at 5 m/s^2 from the start, the tightest turn is 20 deg off the heading
+    # by the time it is 23 m ahead, where the margin of the wall begins.
+    wall = box((25.0, 0.0), 2.0, 34.0)
+    fast, _ = _region([wall], speed=20.0)
+    slow, _ = _region([wall], speed=5.0)
+    covering = _turning_disks(POSE, RegionSettings().turning_radius(20.0), 1.0)
+    side = [i for i in fast.openings if 35.0 < abs(_opening_angle(fast, i)) < 40.0]
+    assert side and all(Polygon(fast.sub_regions[i].vertices).difference(covering).area > 1.0
+                        for i in side)  # fmt: skip
+    assert not any(fast.sub_regions[i].feasible for i in side)
+    assert fast.sequences == ()
+    assert len(slow.sequences) == 2
+    ends = sorted(_opening_angle(slow, q.opening) for q in slow.sequences)
+    assert ends[0] < -35.0 and ends[1] > 35.0
+
+
 def test_result_does_not_depend_on_where_the_field_is() -> None:
     local = [box((35, 8), 12, 3, 0.4), circle((60, -20), 6), arc_wall(70, 74, 20, 60)]
     a, _ = _region(local, pose=(0.0, 0.0, 0.0), speed=12.0)

@@ -29,6 +29,7 @@ Stated tolerances:
 """
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
@@ -224,12 +225,18 @@ def _turning_disks(pose: tuple, radius: float, scale: float) -> Polygon:
 @settings(max_examples=75, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scene=scenes())
 def test_an_opening_is_feasible_exactly_when_it_leaves_the_turning_circles(scene: tuple) -> None:
-    pose, _, _, region = scene
+    """The turning-circle test alone decides exactly; the reach test only removes openings."""
+    pose, _, s, region = scene
     radius = region.turning_radius
+    speed = float(np.sqrt(radius * RegionSettings().a_y_max))  # same circles
+    circles_only = process(s, RegionSettings(reach_test=False), speed=speed)
+    assert circles_only.turning_radius == pytest.approx(radius)
     inner, outer = _turning_disks(pose, radius, 1 - 1e-4), _turning_disks(pose, radius, 1 + 1e-4)
-    for i in region.openings:
-        poly = Polygon(region.sub_regions[i].vertices)
+    for i in circles_only.openings:
+        poly = Polygon(circles_only.sub_regions[i].vertices)
         if poly.difference(outer).area > 1e-3:
-            assert region.sub_regions[i].feasible
+            assert circles_only.sub_regions[i].feasible
         elif poly.within(inner):
-            assert not region.sub_regions[i].feasible
+            assert not circles_only.sub_regions[i].feasible
+        if region.sub_regions[i].feasible:
+            assert circles_only.sub_regions[i].feasible
