@@ -50,6 +50,31 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_fields(args: argparse.Namespace) -> int:
+    from app.sweep.command import run
+
+    return run(args)
+
+
+def _add_bench(sub: argparse._SubParsersAction) -> None:
+    from app.sweep.command import OneLineParser, add_arguments
+
+    bench = sub.add_parser("bench", help="benchmarks over many runs (see docs/benchmark.md)")
+    kinds = bench.add_subparsers(dest="bench", required=True, parser_class=OneLineParser)
+    fields = kinds.add_parser(
+        "fields",
+        help="success rates of both modes over seeded random obstacle fields",
+        description="Generate N seeded random obstacle fields, run each at every start speed in "
+        "every mode (local processes, or a Dask cluster with --scheduler), append one row per "
+        "run to OUT/results.csv, then write OUT/summary.md, OUT/success_rate.png and "
+        "OUT/time_ratio.png. A rerun with the same arguments skips the runs already in "
+        "results.csv. Exit status: 0 when every run is done, 2 on bad arguments or an "
+        "unreachable scheduler, 1 on an internal error.",
+    )
+    add_arguments(fields)
+    fields.set_defaults(run=_bench_fields)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="agv",
@@ -99,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="variable speed (the paper) or constant speed (the baseline)",
     )
     srv.set_defaults(run=_serve)
+    _add_bench(sub)
     return parser
 
 

@@ -1,0 +1,288 @@
+"""Seeded random obstacle fields: ordinary scenarios for sweeps over many fields.
+
+A field is a straight corridor along +x: the truck starts at (0, 0) heading along it, the goal
+is at (corridor_length, 0), passed along +x. Obstacles (boxes, circles and regular polygons,
+rotated at random, possibly overlapping) lie wholly inside the obstacle zone
+[start_clear, corridor_length - goal_clear] x [-W/2, W/2]: the start-free zone before it gives
+the truck room to see and react, the goal-free run-out after it room to come back to the
+approach line. The corridor has no walls: the truck may leave it to get round an obstacle.
+
+The layout of field ``index`` comes from ``numpy.random.default_rng((seed, index, attempt))``
+alone, so it is the same whatever the number of fields, the workers or the start speed; the
+start speed only sets the scenario's speed, its terminal speed bound and its time limit. A draw
+that does not load as a scenario is drawn again with the next ``attempt``. The parameters are
+documented in ``docs/benchmark.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from agv_core.sim.scenario import Goal, Obstacle, Scenario, ScenarioError, Start, dumps, parse
+
+GENERATOR_VERSION = 1  # raise when the same FieldSpec would draw other fields
+SHAPES = ("box", "circle", "polygon")
+DECIMALS = 3  # coordinates are written in mm
+MAX_DRAWS = 1000  # tries to place one obstacle before the field is drawn again
+MAX_ATTEMPTS = 20  # whole-field draws before giving up (a spec that cannot be met)
+
+
+class FieldSpecError(ValueError):
+    """A generator parameter out of range; ``name`` is the FieldSpec field."""
+
+    def __init__(self, name: str, problem: str) -> None:
+        self.name, self.problem = name, problem
+        super().__init__(f"FieldSpec.{name}: {problem}")
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """Everything that defines one random field (lengths in m, speeds in m/s).
+
+    - ``seed``, ``index``: the field is the ``index``-th of the sweep with this ``seed``.
+    - ``start_speed``: the truck's start speed; it does not change the layout.
+    - ``corridor_length``, ``corridor_width``: the corridor from the start to the goal.
+    - ``start_clear``, ``goal_clear``: no obstacle in the first ``start_clear`` or the last
+      ``goal_clear`` metres; obstacles lie in the zone between.
+    - ``density``: obstacles per 1000 m^2 of that zone (the count is rounded).
+    - ``size_min``, ``size_max``: an obstacle's size is drawn uniformly in this range: each of a
+      box's two sides, a circle's diameter, a regular polygon's circumscribed diameter.
+    - ``shape_weights``: relative frequencies of boxes, circles and regular polygons (3 to 8
+      sides, equally likely).
+    - ``goal_tolerance``: the goal's reach radius (by default half the default width: a run
+      succeeds when the truck comes out through the end of the corridor).
+    - ``u_threshold_margin``: the planner's terminal speed bound U_threshold (Eq. 11: the speed
+      at the end of every plan) is the start speed plus this.
+    - ``time_factor``, ``time_extra``: the time limit is time_factor x corridor_length /
+      start_speed + time_extra [s].
+    - ``planner_overrides``: more ``[planner]`` settings of the scenario files, as (key, value)
+      pairs (docs/scenarios.md), e.g. cost weights, or wall-time caps lifted so that runs do not
+      depend on machine load; a ``U_threshold`` here replaces the one from the margin.
+    """
+
+    seed: int = 0
+    index: int = 0
+    start_speed: float = 15.0
+    corridor_length: float = 170.0
+    corridor_width: float = 30.0
+    density: float = 2.0
+    size_min: float = 2.0
+    size_max: float = 8.0
+    shape_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    start_clear: float = 50.0
+    goal_clear: float = 40.0
+    u_threshold_margin: float = 1.0
+    time_factor: float = 2.0
+    time_extra: float = 10.0
+    goal_tolerance: float = 15.0
+    planner_overrides: tuple[tuple[str, float | int | bool], ...] = ()
+
+    def __post_init__(self) -> None:
+        _check_spec(self)
+
+    @property
+    def zone_length(self) -> float:
+        """The length of the obstacle zone, between the start-free and goal-free zones."""
+        return self.corridor_length - self.start_clear - self.goal_clear
+
+    @property
+    def area(self) -> float:
+        """The obstacle zone's area [m^2]."""
+        return self.zone_length * self.corridor_width
+
+    @property
+    def obstacle_count(self) -> int:
+        return round(self.density * self.area / 1000.0)
+
+    @property
+    def name(self) -> str:
+        return f"field_s{self.seed}_{self.index:04d}_v{self.start_speed:g}"
+
+
+def _check_spec(s: FieldSpec) -> None:
+    for name in ("seed", "index"):
+        value = getattr(s, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise FieldSpecError(name, f"must be an integer >= 0, got {value!r}")
+    for f in fields(s):
+        if f.name == "planner_overrides":
+            continue
+        value = getattr(s, f.name)
+        for item in value if isinstance(value, tuple) else (value,):
+            if not math.isfinite(item):
+                raise FieldSpecError(f.name, f"must be finite, got {value!r}")
+    positive = ("start_speed", "corridor_length", "corridor_width", "size_min", "time_factor")
+    for name in (*positive, "goal_tolerance"):
+        if getattr(s, name) <= 0:
+            raise FieldSpecError(name, f"must be > 0, got {getattr(s, name)!r}")
+    for name in ("density", "goal_clear", "u_threshold_margin", "time_extra"):
+        if getattr(s, name) < 0:
+            raise FieldSpecError(name, f"must be >= 0, got {getattr(s, name)!r}")
+    if s.size_max < s.size_min:
+        raise FieldSpecError("size_max", f"must be >= size_min ({s.size_min}), got {s.size_max}")
+    _check_room(s)
+    _check_overrides(s)
+
+
+def _check_overrides(s: FieldSpec) -> None:
+    """Validate the planner overrides as a scenario file's [planner] section would be."""
+    if not s.planner_overrides:
+        return
+    if "mode" in dict(s.planner_overrides):
+        raise FieldSpecError("planner_overrides", "mode: the sweep sets the mode of every run")
+    probe = Scenario("probe", Start(0.0, 0.0, 0.0, 1.0), Goal(100.0, 0.0, 0.0, 1.0))
+    try:
+        parse(dumps(replace(probe, planner=tuple(s.planner_overrides))), "probe")
+    except (ScenarioError, TypeError, ValueError) as exc:
+        problem = exc.problem if isinstance(exc, ScenarioError) else str(exc)
+        where = f"{exc.where}: " if isinstance(exc, ScenarioError) and exc.where else ""
+        raise FieldSpecError("planner_overrides", f"{where}{problem}") from None
+
+
+def _check_room(s: FieldSpec) -> None:
+    """Reject specs whose obstacles could not fit between the free zones."""
+    if len(s.shape_weights) != 3 or min(s.shape_weights) < 0 or sum(s.shape_weights) <= 0:
+        raise FieldSpecError(
+            "shape_weights", f"need 3 weights >= 0 with a positive sum, got {s.shape_weights!r}"
+        )
+    if s.start_clear < 5.0:
+        raise FieldSpecError("start_clear", f"must be >= 5 (the truck's body), got {s.start_clear}")
+    if s.zone_length <= 0:
+        raise FieldSpecError(
+            "corridor_length",
+            f"must exceed start_clear + goal_clear ({s.start_clear + s.goal_clear:g}), "
+            f"got {s.corridor_length:g}",
+        )
+    if s.goal_tolerance >= s.corridor_length - s.start_clear:
+        raise FieldSpecError(
+            "goal_tolerance", f"reaches into the start-free zone: {s.goal_tolerance:g}"
+        )
+    # A box of size_max sides has a diagonal of sqrt(2) size_max: it must fit in the room left.
+    span = math.sqrt(2.0) * s.size_max
+    room = s.zone_length
+    if s.obstacle_count and span > min(s.corridor_width, room):
+        raise FieldSpecError(
+            "size_max",
+            f"{s.size_max} m obstacles do not fit between the free zones "
+            f"({s.corridor_width:g} m wide, {room:g} m long)",
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Drawing
+
+
+def _rotated(points: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return points @ np.array([[c, s], [-s, c]])
+
+
+def _draw_shape(rng: np.random.Generator, spec: FieldSpec) -> Obstacle:
+    """One obstacle somewhere in the corridor (not yet checked against the free zones)."""
+    weights = np.asarray(spec.shape_weights, dtype=float)
+    kind = SHAPES[int(rng.choice(len(SHAPES), p=weights / weights.sum()))]
+    centre = np.array(
+        [
+            rng.uniform(spec.start_clear, spec.corridor_length - spec.goal_clear),
+            rng.uniform(-spec.corridor_width / 2, spec.corridor_width / 2),
+        ]
+    )
+    yaw = rng.uniform(0.0, 2.0 * math.pi)
+    if kind == "circle":
+        radius = round(rng.uniform(spec.size_min, spec.size_max) / 2.0, DECIMALS)
+        return Obstacle(center=tuple(np.round(centre, DECIMALS).tolist()), radius=radius)
+    if kind == "box":
+        a, b = rng.uniform(spec.size_min, spec.size_max, size=2) / 2.0
+        corners = np.array([[a, b], [-a, b], [-a, -b], [a, -b]])
+    else:
+        sides = int(rng.integers(3, 9))
+        radius = rng.uniform(spec.size_min, spec.size_max) / 2.0
+        phi = np.arange(sides) * (2.0 * math.pi / sides)
+        corners = radius * np.column_stack([np.cos(phi), np.sin(phi)])
+    vertices = np.round(centre + _rotated(corners, yaw), DECIMALS)
+    return Obstacle(vertices=tuple(map(tuple, vertices.tolist())))
+
+
+def _fits(obstacle: Obstacle, spec: FieldSpec) -> bool:
+    """Inside the obstacle zone: the corridor between the start-free and goal-free zones."""
+    x0, y0, x1, y1 = obstacle.polygon().bounds
+    half = spec.corridor_width / 2.0
+    return (
+        x0 >= spec.start_clear
+        and x1 <= spec.corridor_length - spec.goal_clear
+        and y0 >= -half
+        and y1 <= half
+    )
+
+
+def draw_obstacles(spec: FieldSpec, attempt: int = 0) -> tuple[Obstacle, ...]:
+    """The field's obstacles for one attempt; raises RuntimeError if one cannot be placed."""
+    rng = np.random.default_rng((spec.seed, spec.index, attempt))
+    obstacles = []
+    for _ in range(spec.obstacle_count):
+        for _draw in range(MAX_DRAWS):
+            candidate = _draw_shape(rng, spec)
+            if _fits(candidate, spec):
+                obstacles.append(candidate)
+                break
+        else:
+            raise RuntimeError(f"{spec.name}: could not place an obstacle in {MAX_DRAWS} draws")
+    return tuple(obstacles)
+
+
+def _planner(spec: FieldSpec) -> tuple[tuple[str, float | int | bool], ...]:
+    settings = {"U_threshold": float(spec.start_speed + spec.u_threshold_margin)}
+    settings.update(dict(spec.planner_overrides))
+    return tuple(sorted(settings.items()))
+
+
+def _scenario(spec: FieldSpec, obstacles: tuple[Obstacle, ...]) -> Scenario:
+    max_time = spec.time_factor * spec.corridor_length / spec.start_speed + spec.time_extra
+    max_time = round(max_time, 1)
+    return Scenario(
+        name=spec.name,
+        start=Start(0.0, 0.0, 0.0, float(spec.start_speed)),
+        goal=Goal(float(spec.corridor_length), 0.0, 0.0, float(spec.goal_tolerance)),
+        obstacles=obstacles,
+        planner=_planner(spec),
+        max_time=max(max_time, 1.0),
+    )
+
+
+def make_field(spec: FieldSpec) -> Scenario:
+    """The scenario of ``spec``: drawn again (next attempt) until it loads as a scenario file."""
+    problem = ""
+    for attempt in range(MAX_ATTEMPTS):
+        try:
+            scenario = _scenario(spec, draw_obstacles(spec, attempt))
+            return parse(dumps(scenario), spec.name, spec.name)
+        except (RuntimeError, ScenarioError) as exc:
+            problem = str(exc)
+    raise RuntimeError(f"{spec.name}: no valid field in {MAX_ATTEMPTS} attempts ({problem})")
+
+
+def field_at_speeds(spec: FieldSpec, speeds: tuple[float, ...]) -> dict[float, Scenario]:
+    """One field at several start speeds: the same obstacles, drawn once."""
+    base = make_field(spec)
+    return {v: make_field_like(base, replace(spec, start_speed=v)) for v in speeds}
+
+
+def make_field_like(base: Scenario, spec: FieldSpec) -> Scenario:
+    """``spec``'s scenario with the obstacles of ``base`` (the same layout at another speed)."""
+    scenario = _scenario(spec, base.obstacles)
+    return parse(dumps(scenario), spec.name, spec.name)
+
+
+__all__ = [
+    "GENERATOR_VERSION",
+    "SHAPES",
+    "FieldSpec",
+    "FieldSpecError",
+    "draw_obstacles",
+    "field_at_speeds",
+    "make_field",
+    "make_field_like",
+]

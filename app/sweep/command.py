@@ -1,0 +1,191 @@
+"""``agv bench fields``: its arguments, their checks (exit 2 with one line) and the run."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from agv_core.sim.fields import FieldSpec, FieldSpecError
+
+if TYPE_CHECKING:
+    from app.sweep.engine import SweepConfig
+
+PROG = "agv bench fields"
+MODES = ("variable", "constant")
+# FieldSpec field -> (option, help); the defaults come from FieldSpec.
+GENERATOR_OPTIONS = {
+    "corridor_length": ("--length", "corridor length [m]"),
+    "corridor_width": ("--width", "corridor width [m]"),
+    "density": ("--density", "obstacles per 1000 m^2 of the obstacle zone"),
+    "size_min": ("--size-min", "smallest obstacle size [m]"),
+    "size_max": ("--size-max", "largest obstacle size [m]"),
+    "start_clear": ("--start-clear", "obstacle-free length after the start [m]"),
+    "goal_clear": ("--goal-clear", "obstacle-free length before the goal [m]"),
+    "goal_tolerance": ("--goal-tolerance", "reach radius of the goal [m]"),
+}
+
+
+class ArgumentError(ValueError):
+    """A bad argument; the message starts with the option's name."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage) and exit 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    default = FieldSpec()
+    parser.add_argument(
+        "--n",
+        type=int,
+        default=100,
+        help="fields, each run at every speed in every mode (default: 100)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="the fields' seed (default: 0)")
+    parser.add_argument(
+        "--speeds", default="10,15,20,25", help="start speeds [m/s] (default: 10,15,20,25)"
+    )
+    parser.add_argument(
+        "--modes", default="variable,constant", help="modes (default: variable,constant)"
+    )
+    parser.add_argument(
+        "--workers", type=int, default=2, help="local worker processes (default: 2)"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("results/sweep"), help="folder (default: results/sweep)"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run on this Dask distributed scheduler instead of local processes "
+        "(--workers is then ignored)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument(
+        "--planner",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a [planner] setting of every field (docs/scenarios.md), e.g. w_t=0.1 or "
+        "solve_time_cap=10; repeatable",
+    )
+    for name, (option, text) in GENERATOR_OPTIONS.items():
+        value = getattr(default, name)
+        parser.add_argument(
+            option,
+            dest=name,
+            type=float,
+            default=value,
+            metavar=option[2:].upper().replace("-", "_"),
+            help=f"{text} (default: {value:g})",
+        )
+
+
+def parse_speeds(text: str) -> tuple[float, ...]:
+    speeds = []
+    for item in text.split(","):
+        try:
+            speed = float(item)
+        except ValueError:
+            raise ArgumentError(f"--speeds: not a number: {item.strip()!r}") from None
+        if not math.isfinite(speed) or speed <= 0:
+            raise ArgumentError(f"--speeds: speeds must be > 0 m/s, got {item.strip()}")
+        speeds.append(speed)
+    if len(set(speeds)) != len(speeds):
+        raise ArgumentError(f"--speeds: a speed is listed twice: {text}")
+    return tuple(speeds)
+
+
+def parse_modes(text: str) -> tuple[str, ...]:
+    modes = tuple(m.strip() for m in text.split(","))
+    for mode in modes:
+        if mode not in MODES:
+            raise ArgumentError(f"--modes: unknown mode {mode!r} (choose from variable, constant)")
+    if len(set(modes)) != len(modes):
+        raise ArgumentError(f"--modes: a mode is listed twice: {text}")
+    return modes
+
+
+def parse_overrides(items: list[str]) -> tuple[tuple[str, float | bool], ...]:
+    """``KEY=VALUE`` items as planner overrides: true/false, or a number."""
+    out = {}
+    for item in items:
+        key, equals, text = item.partition("=")
+        if not equals or not key.strip():
+            raise ArgumentError(f"--planner: expected KEY=VALUE, got {item!r}")
+        text = text.strip().lower()
+        if text in ("true", "false"):
+            out[key.strip()] = text == "true"
+            continue
+        try:
+            out[key.strip()] = float(text)
+        except ValueError:
+            raise ArgumentError(f"--planner: {key.strip()}: not a number: {text!r}") from None
+    return tuple(sorted(out.items()))
+
+
+def generator_spec(args: argparse.Namespace) -> FieldSpec:
+    values = {name: getattr(args, name) for name in GENERATOR_OPTIONS}
+    overrides = parse_overrides(args.planner)
+    try:
+        return FieldSpec(**values, planner_overrides=overrides)
+    except FieldSpecError as exc:
+        option = GENERATOR_OPTIONS.get(exc.name, ("--planner",))[0]
+        raise ArgumentError(f"{option}: {exc.problem}") from None
+
+
+def sweep_config(args: argparse.Namespace) -> SweepConfig:
+    """The sweep the arguments ask for; raises ArgumentError naming a bad one."""
+    if args.n < 1:
+        raise ArgumentError(f"--n: must be a positive number of fields, got {args.n}")
+    if args.seed < 0:
+        raise ArgumentError(f"--seed: must be >= 0, got {args.seed}")
+    if args.workers < 1:
+        raise ArgumentError(f"--workers: must be at least 1, got {args.workers}")
+    speeds, modes = parse_speeds(args.speeds), parse_modes(args.modes)
+    base = generator_spec(args)
+    from app.sweep.engine import SweepConfig  # the simulator's imports, once the arguments are good
+
+    return SweepConfig(
+        n=args.n,
+        seed=args.seed,
+        speeds=speeds,
+        modes=modes,
+        out=args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        base=base,
+        progress=not args.no_progress,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """``agv bench fields``: exit 0 when every run is done, 2 on bad arguments."""
+    try:
+        config = sweep_config(args)
+    except ArgumentError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+    from app.sweep.engine import SweepInputError, run_sweep
+    from app.sweep.pools import SchedulerError
+    from app.sweep.report import parting_line, table
+    from app.sweep.results import ResultsError
+
+    try:
+        result = run_sweep(config)
+    except SchedulerError as exc:
+        print(f"{PROG}: --scheduler: {exc}", file=sys.stderr)
+        return 2
+    except (SweepInputError, ResultsError) as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+    print(table(result.groups))
+    print(parting_line(result.groups))
+    print(f"ran {result.ran} runs in {result.elapsed_s / 60:.1f} min; results in {args.out}")
+    return 0

@@ -1,0 +1,65 @@
+"""``agv bench fields`` refuses bad arguments with exit 2 and one line naming the argument."""
+
+import socket
+import time
+
+import pytest
+
+from tests.sweep.conftest import EASY, agv
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (("--n", "-3"), ("--n", "-3")),
+        (("--n", "0"), ("--n",)),
+        (("--n", "many"), ("--n", "many")),
+        (("--modes", "variable,fast"), ("--modes", "fast")),
+        (("--modes", ""), ("--modes",)),
+        (("--speeds", "10,abc"), ("--speeds", "abc")),
+        (("--speeds=10,-5",), ("--speeds", "-5")),
+        (("--speeds", "0"), ("--speeds",)),
+        (("--workers", "0"), ("--workers",)),
+        (("--size-max", "50"), ("--size-max",)),
+        (("--length", "-100"), ("--length",)),
+        (("--planner", "w_tt=1"), ("--planner", "w_tt")),
+        (("--planner", "w_t"), ("--planner", "KEY=VALUE")),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(tmp_path, args, words):
+    out = tmp_path / "out"
+    result = agv("bench", "fields", *args, "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("agv bench fields: ")
+    for word in words:
+        assert word in lines[0]
+    assert not out.exists()
+
+
+def test_an_unreachable_scheduler_exits_2_quickly(tmp_path):
+    out = tmp_path / "out"
+    address = f"tcp://127.0.0.1:{free_port()}"
+    started = time.monotonic()
+    result = agv("bench", "fields", "--n", "2", "--scheduler", address, "--out", str(out))
+    assert time.monotonic() - started < 20
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--scheduler" in lines[0] and address in lines[0]
+    assert not out.exists()
+
+
+def test_a_folder_of_another_generator_is_refused(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.json").write_text('{"generator": {"corridor_length": 300.0}}')
+    result = agv("bench", "fields", "--n", "1", *EASY, "--out", str(out))
+    assert result.returncode == 2
+    assert "other generator settings" in result.stderr and "corridor_length" in result.stderr
+    assert not (out / "results.csv").exists()

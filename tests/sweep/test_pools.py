@@ -1,0 +1,81 @@
+"""The same small sweep through local processes and through a local Dask cluster: same rows.
+
+The fields lift the planner's wall-time caps (``planner_overrides``), so every IPOPT solve runs
+to its end (convergence or its iteration limit) whatever the machine's load, and the runs are
+deterministic: every column but the wall times and the worker must be equal.
+"""
+
+from dataclasses import replace
+
+import pytest
+from distributed import LocalCluster
+
+from agv_core.sim.fields import FieldSpec
+from app.sweep.engine import SweepConfig, run_sweep
+from app.sweep.pools import DaskPool, LocalPool
+from app.sweep.rows import COLUMNS, WALL_COLUMNS, key_of
+
+# 110 m corridors at 10 m/s, seed 11: one obstacle on or next to the straight line per field.
+UNCAPPED = (("solve_time_cap", 10.0), ("warm_solve_time_cap", 10.0), ("step_time_cap", 60.0))
+COMPARED = [c for c in COLUMNS if c not in (*WALL_COLUMNS, "worker")]
+
+
+def small_sweep(out) -> SweepConfig:
+    return SweepConfig(
+        n=2,
+        seed=11,
+        speeds=(10.0,),
+        modes=("variable", "constant"),
+        out=out,
+        base=replace(FieldSpec(), corridor_length=110.0, planner_overrides=UNCAPPED),
+        progress=False,
+    )
+
+
+def by_key(rows):
+    return {key_of(r): r for r in rows}
+
+
+@pytest.fixture(scope="module")
+def both(tmp_path_factory):
+    local_config = small_sweep(tmp_path_factory.mktemp("local"))
+    local_pool = LocalPool(2)
+    try:
+        local = run_sweep(local_config, local_pool)
+    finally:
+        local_pool.close()
+    dask_config = small_sweep(tmp_path_factory.mktemp("dask"))
+    with LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None
+    ) as cluster:
+        dask_pool = DaskPool(cluster.scheduler_address)
+        try:
+            dask = run_sweep(dask_config, dask_pool)
+        finally:
+            dask_pool.close()
+    return (local_config, local), (dask_config, dask)
+
+
+def test_local_and_dask_pools_give_the_same_rows(both):
+    (_, local), (_, dask) = both
+    a, b = by_key(local.rows), by_key(dask.rows)
+    assert len(a) == 4 and set(a) == set(b)
+    for key, row in a.items():
+        assert {c: row[c] for c in COMPARED} == {c: b[key][c] for c in COMPARED}
+        assert row["outcome"] == "reached" and row["obstacles"] == 1
+    assert {r["worker"] for r in local.rows} != {r["worker"] for r in dask.rows}
+
+
+def test_both_pools_write_the_same_fields_and_a_complete_report(both):
+    (local_config, local), (dask_config, _) = both
+    for config in (local_config, dask_config):
+        names = sorted(p.name for p in (config.out / "fields").iterdir())
+        assert names == ["field_s11_0000_v10.toml", "field_s11_0001_v10.toml"]
+        for name in ("summary.md", "success_rate.png", "time_ratio.png", "sweep.json"):
+            assert (config.out / name).stat().st_size > 0
+    for path in (local_config.out / "fields").iterdir():
+        assert path.read_text() == (dask_config.out / "fields" / path.name).read_text()
+    summary = (local_config.out / "summary.md").read_text()
+    assert "| variable | 10 | 2 | 2 | 1.00 | [0.342, 1.000] |" in summary
+    assert "The modes do not part" in summary
+    assert local.ran == 4 and [g.runs for g in local.groups] == [2, 2]

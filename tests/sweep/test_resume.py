@@ -1,0 +1,62 @@
+"""A sweep killed midway (SIGKILL, even in the middle of a row) completes only the rest."""
+
+import csv
+import os
+import signal
+import subprocess
+import time
+
+from app.sweep.rows import COLUMNS
+from tests.sweep.conftest import AGV, EASY, agv
+
+N = 3  # fields: 6 runs at one speed in two modes
+
+
+def keys(path):
+    with path.open() as f:
+        return [(r["field"], r["speed"], r["mode"]) for r in csv.DictReader(f)]
+
+
+def kill_after_first_row(out) -> None:
+    args = [AGV, "bench", "fields", "--n", str(N), *EASY, "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    results = out / "results.csv"
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if results.exists() and len(results.read_text().splitlines()) >= 2:
+                break
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker processes
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+
+
+def test_a_killed_sweep_reruns_only_the_missing_runs(tmp_path):
+    out = tmp_path / "sweep"
+    kill_after_first_row(out)
+    results = out / "results.csv"
+    before = keys(results)
+    assert 1 <= len(before) < 2 * N
+    assert not (out / "summary.md").exists()
+    # As if it had also been killed while writing a row of a run not yet done.
+    with results.open("a") as f:
+        f.write("2,10,10.0,constant,reac")
+
+    rerun = agv("bench", "fields", "--n", str(N), *EASY, "--workers", "2", "--out", str(out))
+    assert rerun.returncode == 0, rerun.stderr
+    after = keys(results)
+    assert after[: len(before)] == before
+    assert len(after) == len(set(after)) == 2 * N
+    assert f"ran {2 * N - len(before)} runs" in rerun.stdout
+    with results.open() as f:
+        lines = list(csv.reader(f))
+    assert lines[0] == list(COLUMNS) and all(len(line) == len(COLUMNS) for line in lines)
+    assert "| variable | 10 | 3 |" in (out / "summary.md").read_text()
+
+    again = agv("bench", "fields", "--n", str(N), *EASY, "--workers", "2", "--out", str(out))
+    assert again.returncode == 0 and "ran 0 runs" in again.stdout
+    assert keys(results) == after
