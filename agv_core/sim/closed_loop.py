@@ -147,16 +147,25 @@ class Simulation:
 
     @property
     def goal(self) -> Goal:
-        """The goal the planner aims at: a point one LIDAR range beyond the target on its
-        approach line.
+        """The goal the planner aims at: a point one LIDAR range beyond the target.
 
         The truck is to pass through the target from phi_g (paper section 4), not to stop
         there: aimed at the target itself, s_T/s_0 (Eq. 26) would make every plan near the end
-        brake to end on it. The approach line of I2 (Eq. 30) is the same line.
+        brake to end on it. The point lies beyond the target on the line from the truck through
+        it, so a truck that an obstacle pushed off the approach line still heads through the
+        target rather than parallel to the line; from the line, it is the line's point. Once the
+        truck has passed the target without reaching it, it aims at the target itself, to come
+        back. phi_g stays the approach direction (I2, Eq. 30, and the heading term).
         """
         g = self.scenario.goal
-        ahead = self.planner.settings.R_lidar
-        return Goal(g.x + ahead * math.cos(g.phi_g), g.y + ahead * math.sin(g.phi_g), g.phi_g)
+        s = self.plant.state
+        to_goal = np.array([g.x - s.front_x, g.y - s.front_y])
+        along = np.array([math.cos(g.phi_g), math.sin(g.phi_g)])
+        distance = float(np.hypot(*to_goal))
+        if to_goal @ along <= 0.0 or distance < 1e-6:
+            return Goal(g.x, g.y, g.phi_g)
+        ahead = self.planner.settings.R_lidar * to_goal / distance
+        return Goal(g.x + ahead[0], g.y + ahead[1], g.phi_g)
 
     # -- one cycle ---------------------------------------------------------------------------
     def cycle(self, on_step: Callable[[PlantState], None] | None = None) -> Frame:

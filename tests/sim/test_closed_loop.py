@@ -64,3 +64,39 @@ def test_the_dead_end_ends_in_an_outcome_without_hitting_the_wall():
     assert summary["outcome"] == "stuck"
     assert summary["min_clearance_m"] > 1.0
     assert sim.trace.column("U")[-1] < 0.5
+
+
+def _field(start_x: float, start_y: float) -> str:
+    return f"""
+[start]
+x = {start_x}
+y = {start_y}
+heading_deg = 90.0
+speed = 10.0
+[goal]
+x = 0.0
+y = 200.0
+approach_deg = 90.0
+tolerance = 5.0
+"""
+
+
+def test_the_aim_point_lies_beyond_the_target_on_the_line_from_the_truck():
+    from agv_core.sim.scenario import parse
+
+    sim = Simulation(parse(_field(30.0, 0.0)), "variable")
+    aim = np.array([sim.goal.x, sim.goal.y])
+    truck, target = np.array([30.0, 0.0]), np.array([0.0, 200.0])
+    # collinear with truck and target, one LIDAR range (100 m) beyond the target
+    (ax, ay), (bx, by) = target - truck, aim - truck
+    assert ax * by - ay * bx == pytest.approx(0.0, abs=1e-6)
+    assert np.linalg.norm(aim - target) == pytest.approx(100.0)
+    assert np.dot(aim - target, target - truck) > 0.0
+    assert sim.goal.phi_g == pytest.approx(np.pi / 2)
+
+
+def test_a_truck_past_the_target_aims_back_at_it():
+    from agv_core.sim.scenario import parse
+
+    sim = Simulation(parse(_field(20.0, 260.0)), "variable")
+    assert (sim.goal.x, sim.goal.y) == pytest.approx((0.0, 200.0))
