@@ -32,13 +32,18 @@ def reusable_rest(
 
 
 STEER_GAIN = 2.0  # [1/s]: steering-angle error to steering rate, clipped to s_max
-LOOKAHEAD, LOOKAHEAD_TIME = 4.0, 0.5  # [m], [s]: pure-pursuit lookahead max(4 m, 0.5 s U)
+LOOKAHEAD, LOOKAHEAD_TIME = 6.0, 1.0  # [m], [s]: pure-pursuit lookahead max(6 m, 1 s U)
+PATH_BRAKING = 0.6  # share of a_x,min along a path: hard braking in a turn unloads the rear
+LIFT_OFF_SHARE = 0.8  # braking moves load off the rear axle: steer to 80 % of a_y,max at most
 
 
-def _braking_controls(xi: np.ndarray, p: VehicleParams, delta_target: float) -> np.ndarray:
-    """s_f turns the wheel to ``delta_target``, J_x drives a_x to a_x,min(U) (Eq. 7, 25)."""
+def _braking_controls(
+    xi: np.ndarray, p: VehicleParams, delta_target: float, share: float
+) -> np.ndarray:
+    """s_f turns the wheel to ``delta_target``, J_x drives a_x to ``share`` of a_x,min(U)
+    (Eq. 7, 25)."""
     U, delta_f, a_x = xi[3], xi[6], xi[7]
-    a_target = a_x_min(U, p.envelope) if U > U_STOPPED else 0.0
+    a_target = share * a_x_min(U, p.envelope) if U > U_STOPPED else 0.0
     s_f = np.clip(STEER_GAIN * (delta_target - delta_f), -p.s_max, p.s_max)
     J_x = np.clip(10.0 * (a_target - a_x), -p.J_max, p.J_max)
     return np.array([s_f, J_x])
@@ -57,15 +62,18 @@ def _distance(path: Trajectory) -> np.ndarray:
 
 
 def _pursuit(xi: np.ndarray, along: tuple, travelled: float, p: VehicleParams) -> float:
-    """Pure-pursuit steering angle towards the path point LOOKAHEAD m beyond ``travelled``."""
+    """Pure-pursuit steering angle towards the path point LOOKAHEAD m beyond ``travelled``,
+    within the kinematic angle of LIFT_OFF_SHARE of the lift-off lateral acceleration."""
     s, x, y = along
     ahead = travelled + max(LOOKAHEAD, LOOKAHEAD_TIME * xi[3])
     tx, ty = np.interp(ahead, s, x), np.interp(ahead, s, y)
     alpha = np.arctan2(ty - xi[1], tx - xi[0]) - xi[2]
     alpha = np.arctan2(np.sin(alpha), np.cos(alpha))
     distance = max(np.hypot(tx - xi[0], ty - xi[1]), 1e-3)
-    return float(np.clip(np.arctan(2.0 * p.wheelbase * np.sin(alpha) / distance),
-                         -p.delta_max, p.delta_max))  # fmt: skip
+    U = max(float(xi[3]), 0.1)
+    limit = min(p.delta_max, float(np.arctan(p.wheelbase * LIFT_OFF_SHARE * p.a_y_max / U**2)))
+    wanted = np.arctan(2.0 * p.wheelbase * np.sin(alpha) / distance)
+    return float(np.clip(wanted, -limit, limit))
 
 
 def braking_trajectory(
@@ -94,7 +102,7 @@ def braking_trajectory(
         delta_target = 0.0
         if along is not None and travelled <= along[0][-1]:
             delta_target = _pursuit(xi, along, travelled, p)
-        z = _braking_controls(xi, p, delta_target)
+        z = _braking_controls(xi, p, delta_target, 1.0 if along is None else PATH_BRAKING)
 
         def f(x: np.ndarray, z: np.ndarray = z) -> np.ndarray:
             return rhs(x, z, p)

@@ -22,7 +22,12 @@ from agv_core.planning.executor import (
     SolveJob,
     SolveResult,
 )
-from agv_core.planning.fallback import braking_time, braking_trajectory, reusable_rest
+from agv_core.planning.fallback import (
+    PATH_BRAKING,
+    braking_time,
+    braking_trajectory,
+    reusable_rest,
+)
 from agv_core.planning.halfplanes import (
     HalfPlaneRegion,
     SafeRegionTest,
@@ -360,8 +365,9 @@ class Planner:
         duration = braking_time(step.state, self.vehicle, s)
         if previous is not None and previous.trajectory.T_p > step.elapsed:
             path = previous.trajectory.after(step.elapsed)
-            along = braking_trajectory(step.state, self.vehicle, duration, path=path)
-            if bool(np.all(safe(along.x, along.y))):
+            along = braking_trajectory(step.state, self.vehicle, duration / PATH_BRAKING, path=path)
+            loaded = min(along.F_zrl.min(), along.F_zrr.min()) >= self.vehicle.F_z_threshold
+            if loaded and bool(np.all(safe(along.x, along.y))):
                 return Plan(
                     candidates, None, along, commands_from(along, s.t_exec), True,
                     "no candidate succeeded: braking along the previous plan's path",

@@ -172,11 +172,11 @@ def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache):
 
 
 def _turning_first_plan(planner: Planner):
-    """A solved plan that turns right towards a goal off to the east, inside a wide box."""
+    """A solved plan that bears right, gently, towards a goal ahead and to the east."""
     wide = ConvexRegion.from_rows([(1, 0, 200.0), (-1, 0, 200.0), (0, 1, 200.0), (0, -1, 10.0)])
-    goal = Goal(120.0, 60.0, 0.0)
+    goal = Goal(40.0, 200.0, NORTH)
     first = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 15.0), [[wide]], goal)
-    assert not first.is_fallback and first.trajectory.x[-1] > 20.0
+    assert not first.is_fallback and first.trajectory.x[-1] > 5.0
     return first, goal
 
 
