@@ -80,7 +80,7 @@ def reachable(polygons: Sequence[np.ndarray], turning_radius: float) -> list[boo
 
 def tightest_turn(
     speed: float,
-    radius_at: Callable[[float], float],
+    radii: Callable[[np.ndarray], np.ndarray],
     decel: float,
     side: float,
     length: float,
@@ -90,7 +90,7 @@ def tightest_turn(
     sensor along the heading, every ``step`` m, up to ``length`` m or half a turn."""
     d = np.arange(step, length + step, step)
     speeds = np.sqrt(np.maximum(speed * speed - 2.0 * decel * (d - step), 0.0))
-    curvature = side / np.array([radius_at(u) for u in speeds])
+    curvature = side / radii(speeds)
     psi = np.concatenate(([0.0], np.cumsum(curvature * step)))[:-1]
     inside = np.abs(psi) < np.pi
     x, y = np.cumsum(np.cos(psi) * step), np.cumsum(np.sin(psi) * step)

@@ -170,7 +170,7 @@ def _reachable_through(
         target = cells[run[-1]]
         side = 1.0 if target.start > 0.0 else -1.0
         if side not in turns:
-            turns[side] = tightest_turn(speed, settings.turning_radius, settings.brake_decel,
+            turns[side] = tightest_turn(speed, settings.turning_radii, settings.brake_decel,
                                         side, 1.6 * range_max)  # fmt: skip
         regions = [(cells[k].normals, cells[k].offsets) for k in run]
         span = (target.start, target.stop)

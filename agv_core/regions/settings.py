@@ -102,5 +102,9 @@ class RegionSettings:
         """Smallest turning radius (m) at ``speed``: max(L/tan(delta_max), U^2/a_y,max)."""
         if not np.isfinite(speed) or speed < 0.0:
             raise ValueError(f"speed: must be a finite number >= 0, got {speed}")
+        return float(self.turning_radii(np.array([speed]))[0])
+
+    def turning_radii(self, speeds: np.ndarray) -> np.ndarray:
+        """``turning_radius`` of every speed of an array (not checked)."""
         geometric = self.wheelbase / np.tan(np.deg2rad(self.delta_max_deg))
-        return float(max(geometric, speed**2 / self.a_y_max))
+        return np.maximum(geometric, np.asarray(speeds) ** 2 / self.a_y_max)
