@@ -68,13 +68,25 @@ def shifted_guess(
     Phase boundaries keep their old times (a phase nearly done keeps ``min_phase``); the last
     phase runs dt past the old horizon, straight on (``extended_states``).
     """
-    s = ocp.shape
     b = _shifted_boundaries(previous.nodes.phase_ends, dt, min_phase)
-    durations = np.diff(b)
+    return _recollocated(previous, ocp, np.diff(b), xi0, rows, origin, dt)
+
+
+def _recollocated(
+    previous: CollocatedSolution,
+    ocp: MultiPhaseOCP,
+    durations: np.ndarray,
+    xi0: np.ndarray,
+    rows: np.ndarray,
+    origin: tuple[float, float],
+    dt: float,
+) -> NodeSolution:
+    """The previous solution from dt on at the nodes of phases of these ``durations``, moved
+    into the new frame and onto xi0 (``_in_frame``), with its controls."""
     t_old = ocp.node_times(durations) + dt
     X = _in_frame(previous.extended_states(t_old), t_old - dt, origin, xi0)
     Z = previous.controls(np.minimum(t_old[:-1], previous.T_p))
-    return NodeSolution(X, Z, durations, node_violation(rows, X, s.n_col))
+    return NodeSolution(X, Z, durations, node_violation(rows, X, ocp.shape.n_col))
 
 
 def max_violation(guess: NodeSolution) -> float:
@@ -226,11 +238,7 @@ def rephased_guess(
     inside_last = _distance(rows[-1], x[k:], y[k:]) <= 0.0
     stay = int(np.argmin(inside_last)) if not inside_last.all() else len(inside_last)
     bounds.append(max(t_old[k + max(stay - 1, 0)] - dt, bounds[-1] + MIN_PHASE))
-    durations = np.diff(bounds)
-    t_new = ocp.node_times(durations) + dt
-    X_new = _in_frame(previous.extended_states(t_new), t_new - dt, origin, xi0)
-    Z = previous.controls(np.minimum(t_new[:-1], previous.T_p))
-    return NodeSolution(X_new, Z, durations, node_violation(rows, X_new, s.n_col))
+    return _recollocated(previous, ocp, np.diff(bounds), xi0, rows, origin, dt)
 
 
 def _distance(rows: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
