@@ -10,7 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from agv_core.vehicle.checks import require_finite, require_ordered, require_positive
+from agv_core.vehicle.checks import (
+    require_finite,
+    require_non_negative,
+    require_ordered,
+    require_positive,
+)
 
 Mode = Literal["variable", "constant"]
 
@@ -41,9 +46,9 @@ class Weights:
     def __post_init__(self) -> None:
         require_finite(self)
         require_positive(self, "b")
-        for name in ("w_goal", "w_psi", "w_t", "w_I1", "w_I2", "w_I3", "w_delta", "w_s", "w_J"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"Weights.{name} must be >= 0, got {getattr(self, name)!r}")
+        require_non_negative(
+            self, "w_goal", "w_psi", "w_t", "w_I1", "w_I2", "w_I3", "w_delta", "w_s", "w_J"
+        )
         require_positive(self, "w_slack")
 
     def as_tuple(self) -> tuple[float, ...]:

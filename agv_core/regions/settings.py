@@ -6,9 +6,11 @@ that this package does not depend on ``agv_core.vehicle``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
+
+from agv_core.vehicle.checks import require_finite, require_non_negative, require_positive
 
 __all__ = ["RegionSettings"]
 
@@ -60,18 +62,10 @@ class RegionSettings:
     reach_tol: float = 0.3
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not np.isfinite(value):
-                raise ValueError(f"RegionSettings.{f.name}: NaN or infinite")
-        positive = ("truck_width", "truck_length", "wheelbase", "K_zyr", "simplify_tol")
-        for name in positive:
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"RegionSettings.{name}: must be positive")
-        for name in ("margin_buffer", "jump_threshold", "jump_factor", "steep_factor",
-                     "brake_decel", "reach_tol"):  # fmt: skip
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"RegionSettings.{name}: must be >= 0")
+        require_finite(self)
+        require_positive(self, "truck_width", "truck_length", "wheelbase", "K_zyr", "simplify_tol")
+        require_non_negative(self, "margin_buffer", "jump_threshold", "jump_factor",
+                             "steep_factor", "brake_decel", "reach_tol")  # fmt: skip
         if not 0.0 < self.delta_max_deg < 90.0:
             raise ValueError("RegionSettings.delta_max_deg: must be in (0, 90)")
         if not 1.0 <= self.max_chord_deg <= 60.0:

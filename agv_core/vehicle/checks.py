@@ -25,6 +25,14 @@ def require_positive(obj: Any, *names: str) -> None:
             raise ValueError(f"{type(obj).__name__}.{name} must be > 0, got {value!r}")
 
 
+def require_non_negative(obj: Any, *names: str) -> None:
+    """Raise ValueError naming the first of ``names`` whose value is not >= 0."""
+    for name in names:
+        value = getattr(obj, name)
+        if not value >= 0:
+            raise ValueError(f"{type(obj).__name__}.{name} must be >= 0, got {value!r}")
+
+
 def require_ordered(obj: Any, low: str, high: str) -> None:
     """Raise ValueError unless field ``low`` < field ``high``."""
     lo, hi = getattr(obj, low), getattr(obj, high)
