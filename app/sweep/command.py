@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -165,8 +166,17 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
     )
 
 
+def _terminated(signum: int, _frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
 def run(args: argparse.Namespace) -> int:
-    """``agv bench fields``: exit 0 when every run is done, 2 on bad arguments."""
+    """``agv bench fields``: exit 0 when every run is done, 2 on bad arguments.
+
+    SIGTERM (``kill``) ends the sweep like Ctrl-C: the pool is closed and its pending runs
+    cancelled, so no worker process outlives it; a rerun does the rest.
+    """
+    signal.signal(signal.SIGTERM, _terminated)
     try:
         config = sweep_config(args)
     except ArgumentError as exc:

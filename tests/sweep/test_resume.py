@@ -60,3 +60,32 @@ def test_a_killed_sweep_reruns_only_the_missing_runs(tmp_path):
     again = agv("bench", "fields", "--n", str(N), *EASY, "--workers", "2", "--out", str(out))
     assert again.returncode == 0 and "ran 0 runs" in again.stdout
     assert keys(results) == after
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{task}/children") as f:
+            found += [int(c) for c in f.read().split()]
+    return found
+
+
+def test_a_terminated_sweep_leaves_no_worker_processes(tmp_path):
+    out = tmp_path / "sweep"
+    args = [AGV, "bench", "fields", "--n", str(N), *EASY, "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    results, workers = out / "results.csv", []
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        workers = _children(proc.pid)
+        if results.exists() and len(results.read_text().splitlines()) >= 2 and workers:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)  # the sweep only, as `kill PID` does
+    assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    assert workers
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") for w in workers):
+        time.sleep(0.1)
+    alive = [w for w in workers if os.path.exists(f"/proc/{w}")]
+    assert not alive, f"worker processes {alive} outlived the sweep"
