@@ -86,7 +86,9 @@ def lidar_field(name: str, obstacles: list[Polygon], lidar: LidarParams, start, 
 
     def regions_at(state: PlanningState) -> Sequences:
         sensed = scan((state.x, state.y, state.psi), obstacle_set, lidar)
-        region = process(sensed, goal=(goal.x, goal.y), speed=max(state.U, 0.0))
+        region = process(
+            sensed, goal=(goal.x, goal.y), speed=max(state.U, 0.0), accel=state.a_x_carry
+        )
         sequences = [[region.sub_regions[i] for i in q.indices] for q in region.sequences]
         return sequences, [q.indices for q in region.sequences], union_test(region.sub_regions)
 

@@ -12,18 +12,28 @@ it: the truck has to turn towards it inside them (a wall close ahead leaves no r
 80 m turn at 20 m/s). A forward path with curvature at most 1/R meets each ray from the sensor
 at polar angle theta no nearer than the turning circle does, 2 R sin(theta); the sub-regions of
 a sequence fanning out from the sensor are star-shaped around it. So if the tightest turn
-leaves them before its polar angle reaches the opening, no path reaches it. Braking shrinks R
-on the way: the tightest turn is taken with the truck braking at ``brake_decel`` from the
-start (more than the truck can do while turning, so the test errs towards reachable).
+leaves them before its polar angle reaches the opening, no path reaches it.
+
+Braking shrinks R on the way, but a braking truck unloads its rear axle and may turn less
+hard before a rear tyre lifts off (paper Eq. 23). So the test tries a family of braking
+turns, one per braking level from none to the hardest the envelope allows (Eq. 9), each built
+up at the jerk limit (Eq. 10) from the current acceleration and turning as tight as the
+lift-off limit at that braking and the lowest speed there allow; the opening is reachable if
+any of them reaches it. A braking turn tightens as it slows and may curl up short of an
+opening: past the point where its polar angle stops growing it bounds nothing, and a turn that
+curls up inside the sub-regions leaves the opening reachable. (The family is not a proof that
+no braking profile gets there; docs/regions.md gives the check against the planner's OCP.)
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["reachable", "turn_reaches"]
+_EDGE_EPS = 1e-9  # [share of an edge]: rounding where an edge touches a circle
+
+__all__ = ["bounding", "braking_speeds", "braking_turns", "reachable", "turns_reach"]
 
 
 def _inside_interval(
@@ -63,56 +73,73 @@ def reachable(polygons: Sequence[np.ndarray], turning_radius: float) -> list[boo
     d = p1 - p0
     left = _inside_interval(p0, d, np.array([0.0, turning_radius]), turning_radius)
     right = _inside_interval(p0, d, np.array([0.0, -turning_radius]), turning_radius)
-    overlap = np.maximum(left[:, 0], right[:, 0]) <= np.minimum(left[:, 1], right[:, 1])
+    eps = _EDGE_EPS  # the sensor's own point lies on both circles
+    overlap = np.maximum(left[:, 0], right[:, 0]) <= np.minimum(left[:, 1], right[:, 1]) + eps
     joint = (
         overlap
-        & (np.minimum(left[:, 0], right[:, 0]) <= 0.0)
-        & (np.maximum(left[:, 1], right[:, 1]) >= 1.0)
+        & (np.minimum(left[:, 0], right[:, 0]) <= eps)
+        & (np.maximum(left[:, 1], right[:, 1]) >= 1.0 - eps)
     )
     covered = (
-        ((left[:, 0] <= 0.0) & (left[:, 1] >= 1.0))
-        | ((right[:, 0] <= 0.0) & (right[:, 1] >= 1.0))
+        ((left[:, 0] <= eps) & (left[:, 1] >= 1.0 - eps))
+        | ((right[:, 0] <= eps) & (right[:, 1] >= 1.0 - eps))
         | joint
     )
     uncovered = np.bincount(owner, weights=~covered, minlength=len(polygons))
     return (uncovered > 0).tolist()
 
 
-def tightest_turn(
-    speed: float,
-    radii: Callable[[np.ndarray], np.ndarray],
-    decel: float,
-    side: float,
-    length: float,
-    step: float = 0.5,
-) -> np.ndarray:
-    """Points (n, 2) of the tightest braking turn to ``side`` (+1 left, -1 right) from the
-    sensor along the heading, every ``step`` m, up to ``length`` m or half a turn."""
-    d = np.arange(step, length + step, step)
-    speeds = np.sqrt(np.maximum(speed * speed - 2.0 * decel * (d - step), 0.0))
-    curvature = side / radii(speeds)
-    psi = np.concatenate(([0.0], np.cumsum(curvature * step)))[:-1]
-    inside = np.abs(psi) < np.pi
-    x, y = np.cumsum(np.cos(psi) * step), np.cumsum(np.sin(psi) * step)
-    return np.column_stack((x, y))[inside]
+def braking_speeds(
+    speed: float, t: np.ndarray, decels: np.ndarray, jerk: float, accel: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Speed and deceleration (levels, len(t)) at times ``t`` when the acceleration goes from
+    ``accel`` to ``-decels[i]`` (m/s^2) at ``jerk`` (m/s^3) and stays there, to a stop."""
+    decels = np.asarray(decels, dtype=float)[:, None]
+    t_ramp = np.abs(accel + decels) / jerk
+    rate = np.where(accel > -decels, -jerk, jerk)
+    ramp = np.minimum(t[None, :], t_ramp)
+    a = accel + rate * ramp
+    u = speed + accel * ramp + 0.5 * rate * ramp**2 + a * (t[None, :] - ramp)
+    stopped = np.logical_or.accumulate(u <= 0.0, axis=1)
+    return np.where(stopped, 0.0, u), np.where(stopped, 0.0, -a)
 
 
-def turn_reaches(
-    regions: Sequence[tuple[np.ndarray, np.ndarray]],
-    span: tuple[float, float],
-    turn: np.ndarray,
-    tol: float,
+def braking_turns(
+    speeds: np.ndarray, radii: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Left turns from the sensor along the heading, one per row of ``speeds`` (m/s, every
+    ``dt`` s) turning at ``radii``: points (levels, n, 2) and whether each is within half a
+    turn. A turn ends where its truck stops. The right turns are their mirror images."""
+    ds = speeds * dt
+    psi = np.cumsum(ds / radii, axis=1) - ds / radii
+    points = np.stack((np.cumsum(ds * np.cos(psi), axis=1), np.cumsum(ds * np.sin(psi), axis=1)), 2)
+    return points, (psi < np.pi) & (speeds > 0.0)
+
+
+def bounding(theta: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Per left turn (rows of polar angles ``theta``), the points up to where its polar angle
+    stops growing or it passes half a turn: where it bounds the other paths. Mirrored, the
+    same points bound for the right turn."""
+    growing = np.concatenate(
+        (np.ones((len(theta), 1), dtype=bool), np.diff(theta, axis=1) > -1e-12), axis=1
+    )
+    return np.logical_and.accumulate(growing & valid, axis=1)
+
+
+def turns_reach(
+    sweep: np.ndarray, keep: np.ndarray, inside: np.ndarray, span: tuple[float, float]
 ) -> bool:
-    """Whether ``turn`` reaches the polar angles ``span`` (the opening, last of ``regions``)
-    before it leaves the union of ``regions`` (normals, offsets; each holding the sensor) by
-    more than ``tol``."""
-    if span[0] <= 0.0 <= span[1] or len(turn) == 0:
+    """Whether one of the turns may reach the polar angles ``span`` (an opening off to one
+    side). Per turn (rows): ``sweep`` its polar angle, signed towards that side, ``keep`` its
+    bounding points, ``inside`` which lie in the sub-regions leading there. A turn rules the
+    opening out only if it leaves those sub-regions before it arrives, both while it bounds; one
+    that curls up short of the span inside them leaves it reachable."""
+    if span[0] <= 0.0 <= span[1] or sweep.shape[1] == 0:
         return True
-    theta = np.arctan2(turn[:, 1], turn[:, 0])
-    arrived = (theta >= span[0]) if span[0] > 0.0 else (theta <= span[1])
-    inside = np.zeros(len(turn), dtype=bool)
-    for normals, offsets in regions:
-        inside |= np.all(turn @ normals.T <= offsets + tol, axis=1)
-    first_out = np.argmin(inside) if not inside.all() else len(turn)
-    first_in = np.argmax(arrived) if arrived.any() else len(turn)
-    return bool(first_in < first_out)
+    target = span[0] if span[0] > 0.0 else -span[1]
+    n = sweep.shape[1]
+    arrived = keep & (sweep >= target)
+    left = keep & ~inside
+    first_in = np.where(arrived.any(axis=1), np.argmax(arrived, axis=1), n)
+    first_out = np.where(left.any(axis=1), np.argmax(left, axis=1), n)
+    return bool(np.any((first_in < first_out) | (first_out == n)))

@@ -10,7 +10,13 @@ from collections.abc import Sequence
 import numpy as np
 import shapely
 
-from agv_core.regions.feasibility import reachable, tightest_turn, turn_reaches
+from agv_core.regions.feasibility import (
+    bounding,
+    braking_speeds,
+    braking_turns,
+    reachable,
+    turns_reach,
+)
 from agv_core.regions.margin import erode, fov_wedge, free_polygon
 from agv_core.regions.merge import merge_pieces, pair_openings
 from agv_core.regions.partition import Cell, partition
@@ -21,6 +27,8 @@ from agv_core.regions.types import SafeRegion, SubRegion, readonly
 from agv_core.sensing.lidar import Scan
 
 __all__ = ["process"]
+
+TURN_STEP = 1.0  # [m]: spacing of the points of the reach test's braking turns
 
 
 def _rotation(heading: float) -> np.ndarray:
@@ -142,6 +150,51 @@ def _feasible(cells: Sequence[Cell], openings: list[int], radius: float) -> list
     return feasible
 
 
+class _BrakingTurns:
+    """The tightest turns of the braking family (``feasibility``), made when first needed, and
+    which of their points lie in which runs of cells (within ``reach_tol``), per side. Only
+    the points where a turn still bounds the others (``feasibility.bounding``) are kept."""
+
+    def __init__(
+        self, cells: Sequence[Cell], settings: RegionSettings, speed: float, accel: float,
+        length: float,
+    ) -> None:  # fmt: skip
+        self._cells, self._settings = cells, settings
+        self._speed, self._accel, self._length = speed, accel, length
+        self._turns: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._inside: dict[tuple[float, tuple[int, ...]], np.ndarray] = {}
+
+    def _made(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._turns is None:
+            s = self._settings
+            duration = self._length / max(self._speed, 1.0)
+            dt = max(TURN_STEP / max(self._speed, 1.0), duration / 400)
+            t = np.arange(0.0, duration, dt)
+            levels = np.linspace(s.brake_decel, 0.0, int(s.brake_levels))
+            speeds, decels = braking_speeds(self._speed, t, levels, s.brake_jerk, self._accel)
+            points, valid = braking_turns(speeds, s.turning_radii(speeds, decels), dt)
+            theta = np.arctan2(points[..., 1], points[..., 0])
+            keep = bounding(theta, valid)
+            n = int(keep.sum(axis=1).max())
+            self._turns = (points[:, :n], keep[:, :n], theta[:, :n])
+        return self._turns
+
+    def _in_run(self, side: float, run: tuple[int, ...]) -> np.ndarray:
+        if (side, run) not in self._inside:
+            c = self._cells[run[-1]]
+            points = self._made()[0] * np.array([1.0, side])
+            inside = np.all(points @ c.normals.T <= c.offsets + self._settings.reach_tol, axis=2)
+            if len(run) > 1:
+                inside |= self._in_run(side, run[:-1])
+            self._inside[side, run] = inside
+        return self._inside[side, run]
+
+    def reach(self, run: Sequence[int], span: tuple[float, float]) -> bool:
+        side = 1.0 if span[0] > 0.0 else -1.0
+        _, keep, theta = self._made()
+        return turns_reach(theta, keep, self._in_run(side, tuple(run)), span)
+
+
 def _reachable_through(
     cells: Sequence[Cell],
     nb: Sequence[Sequence[int]],
@@ -149,15 +202,16 @@ def _reachable_through(
     feasible: list[bool],
     settings: RegionSettings,
     speed: float,
+    accel: float,
     range_max: float,
 ) -> list[bool]:
-    """``feasible`` with False for the openings whose fewest sub-regions leading to them the
-    tightest braking turn cannot follow: it must reach the last of the leading run that holds
-    the sensor inside that run (beyond it, behind a corner, the run is not star-shaped)."""
+    """``feasible`` with False for the openings whose fewest sub-regions leading to them no
+    braking turn can follow: one must reach the last of the leading run that holds the sensor
+    inside that run (beyond it, behind a corner, the run is not star-shaped)."""
     if first is None or not settings.reach_test:
         return feasible
     paths = shortest_paths(nb, first)
-    out, turns = list(feasible), {}
+    out, turns = list(feasible), _BrakingTurns(cells, settings, speed, accel, 1.6 * range_max)
     for i, c in enumerate(cells):
         path = paths.get(i)
         if c.kind != "opening" or not feasible[i] or path is None:
@@ -168,13 +222,10 @@ def _reachable_through(
         if len(run) < 2:
             continue
         target = cells[run[-1]]
-        side = 1.0 if target.start > 0.0 else -1.0
-        if side not in turns:
-            turns[side] = tightest_turn(speed, settings.turning_radii, settings.brake_decel,
-                                        side, 1.6 * range_max)  # fmt: skip
-        regions = [(cells[k].normals, cells[k].offsets) for k in run]
         span = (target.start, target.stop)
-        out[i] = turn_reaches(regions, span, turns[side], settings.reach_tol)
+        if span[0] <= 0.0 <= span[1]:
+            continue
+        out[i] = turns.reach(run, span)
     return out
 
 
@@ -194,18 +245,22 @@ def process(
     settings: RegionSettings | None = None,
     goal: Sequence[float] | None = None,
     speed: float = 20.0,
+    accel: float = 0.0,
 ) -> SafeRegion:
     """Safe region of one scan: simplified lines, margin, sub-regions and ranked sequences.
 
     Paper section 2, Figs. 2-4. ``goal`` (world x, y) ranks the sequences by how well their
     opening points towards it (None: straight ahead); ``speed`` (m/s, 20 in the paper) sets the
-    turning radius that decides which openings are feasible. A scan with no rays, or with no
-    safe area, gives an empty region.
+    turning radius that decides which openings are feasible, and with the longitudinal
+    acceleration ``accel`` (m/s^2) the braking turns of the reach test. A scan with no rays, or
+    with no safe area, gives an empty region.
     """
     if not isinstance(scan, Scan):
         raise ValueError(f"scan: expected a Scan, got {type(scan).__name__}")
     settings = settings or RegionSettings()
     radius = settings.turning_radius(speed)
+    if not np.isfinite(accel):
+        raise ValueError(f"accel: must be a finite number, got {accel}")
     sensor, rot = np.array([scan.x, scan.y]), _rotation(scan.heading)
     goal_dir = _goal_direction(goal, sensor, rot)
     if len(scan.ranges) == 0:
@@ -232,7 +287,7 @@ def process(
     openings = [i for i, c in enumerate(cells) if c.kind == "opening"]
     feasible = _feasible(cells, openings, radius)
     first = _first(cells)
-    feasible = _reachable_through(cells, nb, first, feasible, settings, speed, params.range)
+    feasible = _reachable_through(cells, nb, first, feasible, settings, speed, accel, params.range)
     sequences = rank_sequences(
         first,
         nb,

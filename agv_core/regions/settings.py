@@ -21,8 +21,9 @@ class RegionSettings:
 
     Truck (formulation.md section 5): ``truck_width``, ``truck_length`` (m; the length is not
     used here), ``wheelbase`` L and steering limit ``delta_max_deg``; the static rear axle load
-    ``F_zr0``, the tyre lift-off threshold ``F_z_threshold`` (N) and the rear lateral load
-    transfer coefficient ``K_zyr`` (N per m/s^2) give the lift-off lateral acceleration.
+    ``F_zr0``, the tyre lift-off threshold ``F_z_threshold`` (N) and the rear lateral and
+    longitudinal load transfer coefficients ``K_zyr``, ``K_zx`` (N per m/s^2) give the lift-off
+    lateral acceleration (lower when braking).
 
     Processor: ``margin_buffer`` (m) is added to half the width: margin = 1.1 + 0.5 = 1.6 m by
     default; the planner treats the truck as a point, so sub-regions keep this far from the
@@ -34,10 +35,11 @@ class RegionSettings:
     ``mitre_limit`` bounds the mitred corners of the margin; ``merge_loss`` is the area
     fraction a merge of thin pieces may lose.
     Openings narrower than ``min_opening_width`` (m) at their far side are not sequence targets;
-    at most ``max_sequences`` sequences are returned. An opening the tightest turn cannot reach
-    through the sub-regions leading to it, braking at ``brake_decel`` (m/s^2) and leaving them by
-    at most ``reach_tol`` (m), is infeasible too (``feasibility.turn_reaches``; ``reach_test``
-    False leaves only the turning-circle test).
+    at most ``max_sequences`` sequences are returned. An opening that none of ``brake_levels``
+    braking turns reaches through the sub-regions leading to it, leaving them by at most
+    ``reach_tol`` (m), is infeasible too (``feasibility``; ``reach_test`` False leaves only the
+    turning-circle test). The levels run from no braking to ``brake_decel`` (m/s^2, the largest
+    deceleration of the planner's envelope, Eq. 9), built up at ``brake_jerk`` (m/s^3, Eq. 10).
     """
 
     truck_width: float = 2.2
@@ -47,6 +49,7 @@ class RegionSettings:
     F_zr0: float = 12696.0
     F_z_threshold: float = 1000.0
     K_zyr: float = 1076.0
+    K_zx: float = 806.0
     margin_buffer: float = 0.5
     simplify_tol: float = 0.15
     jump_threshold: float = 0.5
@@ -58,12 +61,15 @@ class RegionSettings:
     min_opening_width: float = 2.0
     max_sequences: int = 3
     reach_test: bool = True
-    brake_decel: float = 5.0
+    brake_decel: float = 4.75
+    brake_jerk: float = 5.0
+    brake_levels: int = 4
     reach_tol: float = 0.3
 
     def __post_init__(self) -> None:
         require_finite(self)
-        require_positive(self, "truck_width", "truck_length", "wheelbase", "K_zyr", "simplify_tol")
+        require_positive(self, "truck_width", "truck_length", "wheelbase", "K_zyr", "simplify_tol",
+                         "brake_jerk")  # fmt: skip
         require_non_negative(self, "margin_buffer", "jump_threshold", "jump_factor",
                              "steep_factor", "brake_decel", "reach_tol")  # fmt: skip
         if not 0.0 < self.delta_max_deg < 90.0:
@@ -78,6 +84,11 @@ class RegionSettings:
             raise ValueError("RegionSettings: F_zr0/2 must exceed F_z_threshold")
         if int(self.max_sequences) != self.max_sequences or self.max_sequences < 0:
             raise ValueError("RegionSettings.max_sequences: must be a non-negative integer")
+        if int(self.brake_levels) != self.brake_levels or self.brake_levels < 1:
+            raise ValueError("RegionSettings.brake_levels: must be an integer >= 1")
+        if self.a_y_limit(self.brake_decel) <= 0.0:
+            raise ValueError("RegionSettings.brake_decel: leaves no lateral acceleration before "
+                             "a rear tyre lifts off")  # fmt: skip
 
     @property
     def margin(self) -> float:
@@ -90,7 +101,12 @@ class RegionSettings:
 
         From the rear tyre load F_zr0/2 - K_zyr a_y >= F_z,threshold (paper Eq. 23 at a_x = 0).
         """
-        return (0.5 * self.F_zr0 - self.F_z_threshold) / self.K_zyr
+        return self.a_y_limit(0.0)
+
+    def a_y_limit(self, decel: float | np.ndarray) -> float | np.ndarray:
+        """Lift-off lateral acceleration (m/s^2) while braking at ``decel`` (m/s^2, < 0 for
+        accelerating): (F_zr0/2 - K_zx decel/2 - F_z,th)/K_zyr (paper Eq. 23 with a_x = -decel)."""
+        return (0.5 * self.F_zr0 - 0.5 * self.K_zx * decel - self.F_z_threshold) / self.K_zyr
 
     def turning_radius(self, speed: float) -> float:
         """Smallest turning radius (m) at ``speed``: max(L/tan(delta_max), U^2/a_y,max)."""
@@ -98,7 +114,8 @@ class RegionSettings:
             raise ValueError(f"speed: must be a finite number >= 0, got {speed}")
         return float(self.turning_radii(np.array([speed]))[0])
 
-    def turning_radii(self, speeds: np.ndarray) -> np.ndarray:
-        """``turning_radius`` of every speed of an array (not checked)."""
+    def turning_radii(self, speeds: np.ndarray, decels: np.ndarray | float = 0.0) -> np.ndarray:
+        """Smallest turning radii at ``speeds`` while braking at ``decels`` (not checked)."""
         geometric = self.wheelbase / np.tan(np.deg2rad(self.delta_max_deg))
-        return np.maximum(geometric, np.asarray(speeds) ** 2 / self.a_y_max)
+        a_y = np.maximum(self.a_y_limit(np.asarray(decels)), 1e-6)
+        return np.maximum(geometric, np.asarray(speeds) ** 2 / a_y)

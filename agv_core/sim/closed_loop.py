@@ -216,9 +216,11 @@ class Simulation:
         envelope constraints then decide whether braking into one of them works).
         """
         goal = (self.goal.x, self.goal.y)
+        previous = self.planner.previous
+        accel = 0.0 if previous is None or self.mode == "constant" else previous.carry_over()[1]
         speeds = (U,) if self.mode == "constant" else (U, *(U * f for f in SLOWER_SPEEDS))
         for speed in speeds:
-            region = process(sensed, self.region_settings, goal=goal, speed=speed)
+            region = process(sensed, self.region_settings, goal=goal, speed=speed, accel=accel)
             if region.sequences:
                 return region
         return region

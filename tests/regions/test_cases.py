@@ -120,8 +120,8 @@ def test_opening_beyond_the_turning_circle_is_infeasible_at_speed_only() -> None
 def test_an_opening_out_of_the_turning_circles_is_out_of_reach_behind_a_near_wall() -> None:
     # A wall 24 m ahead spans +-35 deg; beyond its ends the openings reach 94 m at 36 deg, outside
     # the 80 m turning circles of 20 m/s, but turning there would take the truck through the
-    # wall: even braking at 5 m/s^2 from the start, the tightest turn is 20 deg off the heading
-    # by the time it is 23 m ahead, where the margin of the wall begins.
+    # wall: even braking as hard as the envelope allows, no braking turn is 35 deg off the
+    # heading by the time it is 23 m ahead, where the margin of the wall begins.
     wall = box((25.0, 0.0), 2.0, 34.0)
     fast, _ = _region([wall], speed=20.0)
     slow, _ = _region([wall], speed=5.0)
