@@ -164,7 +164,14 @@ FIELDS = {
 }
 
 
-def drive(planner: Planner, field: Field, steps: int, seed: int) -> list[Plan]:
+def drive(
+    planner: Planner,
+    field: Field,
+    steps: int,
+    seed: int,
+    on_step: Callable[[PlanningState, Plan], None] | None = None,
+) -> list[Plan]:
+    """Replan along the scripted drive; ``on_step(state, plan)`` sees every step."""
     rng = np.random.default_rng(seed)
     t_exec = planner.settings.t_exec
     state = PlanningState.first(*field.start)
@@ -174,6 +181,8 @@ def drive(planner: Planner, field: Field, steps: int, seed: int) -> list[Plan]:
         sequences, labels, safe = field.regions_at(state)
         plan = planner.plan(state, sequences, field.goal, safe, labels)
         plans.append(plan)
+        if on_step is not None:
+            on_step(state, plan)
         noise = rng.normal(size=6) * np.array([0.05, 0.05, 0.003, 0.05, 0.03, 0.003])
         names = ("x", "y", "psi", "U", "V", "r")
         measured = [

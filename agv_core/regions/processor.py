@@ -28,7 +28,7 @@ from agv_core.sensing.lidar import Scan
 
 __all__ = ["process"]
 
-TURN_STEP = 1.0  # [m]: spacing of the points of the reach test's braking turns
+TURN_STEP = 2.0  # [m]: spacing of the points of the reach test's braking turns
 
 
 def _rotation(heading: float) -> np.ndarray:
@@ -60,6 +60,8 @@ def _sub_regions(
     world = _to_world(verts, sensor, rot)
     normals = np.concatenate([c.normals for c in cells]) @ rot.T
     offsets = np.concatenate([c.offsets for c in cells]) + normals @ sensor
+    for fresh in (normals, offsets):  # the sub-regions' A, B, C are read-only views of these
+        fresh.flags.writeable = False
     v_split = np.cumsum([len(c.vertices) for c in cells])[:-1]
     n_split = np.cumsum([len(c.offsets) for c in cells])[:-1]
     out = []
@@ -78,9 +80,9 @@ def _sub_regions(
                 index=i,
                 kind="opening" if cell.kind == "opening" else "triangle",
                 vertices=readonly(v[k]),
-                A=readonly(n[:, 0]),
-                B=readonly(n[:, 1]),
-                C=readonly(c),
+                A=n[:, 0],
+                B=n[:, 1],
+                C=c,
                 neighbours=nb[i],
                 feasible=bool(feasible[i]),
             )
