@@ -31,6 +31,7 @@ from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.driver import Driver, Reference
+from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.plant import Plant, PlantInputs, PlantState
 from agv_core.vehicle.plant_params import PlantParams
@@ -45,7 +46,10 @@ _CACHES: dict[VehicleParams, SolverCache] = {}
 
 
 def vehicle_region_settings(settings: RegionSettings, v: VehicleParams) -> RegionSettings:
-    """The processor's copy of the truck's numbers, taken from the vehicle the loop drives."""
+    """The processor's copy of the truck's numbers, taken from the vehicle the loop drives:
+    the braking turns of the reach test brake at most as hard as the envelope (Eq. 9) allows
+    at any speed up to U_max, built up at the jerk limit (Eq. 10)."""
+    speeds = np.linspace(0.0, v.U_max, 200)
     return replace(
         settings,
         truck_width=v.width,
@@ -55,6 +59,9 @@ def vehicle_region_settings(settings: RegionSettings, v: VehicleParams) -> Regio
         F_zr0=v.F_zr0,
         F_z_threshold=v.F_z_threshold,
         K_zyr=v.K_zyr,
+        K_zx=v.K_zx,
+        brake_decel=float(np.max(-a_x_min(speeds, v.envelope))),
+        brake_jerk=v.J_max,
     )
 
 

@@ -1,12 +1,16 @@
 """The real closed loop (14-DoF plant, LIDAR, regions, planner, driver) on the shipped fields."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from agv_core.sim.closed_loop import Simulation
+from agv_core.regions import RegionSettings
+from agv_core.sim.closed_loop import Simulation, vehicle_region_settings
 from agv_core.sim.scenario import load
+from agv_core.vehicle.envelope import a_x_min
+from agv_core.vehicle.params import VehicleParams
 
 FIELDS = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
 
@@ -53,7 +57,10 @@ def test_scenario_2_combined_control_slows_down_and_clears_the_chicane():
     assert summary["outcome"] == "reached"
     assert summary["min_clearance_m"] > 0.0
     assert summary["min_fz_n"] > 0.0
-    assert 5.0 <= summary["min_speed_mps"] <= 15.0
+    # Idle, the truck slows to 8.6 m/s; the solves are capped by wall time, and with both cores
+    # busy elsewhere more of them time out and the braking fallback takes it lower (4.6 m/s
+    # measured with two CPU burners running). Either way it slows well below 20 m/s.
+    assert 2.0 <= summary["min_speed_mps"] <= 15.0
     speed, y = sim.trace.column("U"), sim.trace.column("y")
     beyond = y > 400.0  # past the second wall (y = 370-378)
     assert speed[beyond].max() > speed[beyond].min() + 5.0
@@ -100,3 +107,13 @@ def test_a_truck_past_the_target_aims_back_at_it():
 
     sim = Simulation(parse(_field(20.0, 260.0)), "variable")
     assert (sim.goal.x, sim.goal.y) == pytest.approx((0.0, 200.0))
+
+
+def test_the_processor_gets_the_numbers_of_the_truck_it_plans_for() -> None:
+    v = replace(VehicleParams(), M=3200.0, J_max=4.0)
+    s = vehicle_region_settings(RegionSettings(), v)
+    assert (s.F_zr0, s.K_zx, s.K_zyr, s.brake_jerk) == (v.F_zr0, v.K_zx, v.K_zyr, 4.0)
+    assert s.F_zr0 != RegionSettings().F_zr0  # heavier: more rear load
+    fine = np.linspace(0.0, v.U_max, 5000)
+    assert s.brake_decel == pytest.approx(float(np.max(-a_x_min(fine, v.envelope))), abs=1e-3)
+
