@@ -116,4 +116,3 @@ def test_the_processor_gets_the_numbers_of_the_truck_it_plans_for() -> None:
     assert s.F_zr0 != RegionSettings().F_zr0  # heavier: more rear load
     fine = np.linspace(0.0, v.U_max, 5000)
     assert s.brake_decel == pytest.approx(float(np.max(-a_x_min(fine, v.envelope))), abs=1e-3)
-
