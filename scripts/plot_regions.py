@@ -30,9 +30,9 @@ def field_three_obstacles() -> tuple[
 ]:
     """Three obstacles ahead of a truck heading north, as in paper Fig. 2."""
     obstacles = [
-        box((0.0, 45.0), 24.0, 6.0, 0.1),
-        circle((-30.0, 62.0), 7.0),
-        polygon([(22, 70), (40, 66), (46, 80), (30, 88)]),
+        box((0.0, 58.5), 31.2, 6.0, 0.1),
+        circle((-39.0, 80.6), 9.1),
+        polygon([(28.6, 91.0), (52.0, 85.8), (59.8, 104.0), (39.0, 114.4)]),
     ]
     return obstacles, (0.0, 0.0, np.pi / 2), (25.0, 150.0)
 
