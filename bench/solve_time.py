@@ -51,7 +51,7 @@ from agv_core.vehicle.params import VehicleParams
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
-GUESSES = ("shifted", "polyline", "none")
+GUESSES = ("shifted", "rephased", "polyline", "none")
 NORTH = np.pi / 2
 
 # The gate field: walls across x in [-45, 45] at these y (near face), with two gaps each.

@@ -130,8 +130,8 @@ class Candidate:
     ``success``: usable (IPOPT converged, or stopped by its time cap at an iterate that meets
     every constraint: then ``converged`` is False) with sub-region slack within the tolerance.
     ``max_violation``: largest sub-region slack at a node [m]; ``initial_guess``: "shifted"
-    (previous solution of this shape; IPOPT warm start too if it is the executed plan),
-    "polyline" (cold) or "none" (not solved).
+    (previous solution of this shape, primal and dual warm start), "rephased" (previous solution
+    re-cut into the new phases, primal only), "polyline" (cold) or "none" (not solved).
     """
 
     sequence: tuple[int, ...]

@@ -216,7 +216,7 @@ class Planner:
         out = self._solve_all(step, sequences, labels, cold=False)
         if any(c.success for c in out):
             return out
-        retry = [i for i, c in enumerate(out) if c.initial_guess == "shifted"]
+        retry = [i for i, c in enumerate(out) if c.initial_guess in ("shifted", "rephased")]
         again = self._solve_all(
             step, [sequences[i] for i in retry], [labels[i] for i in retry], cold=True
         )

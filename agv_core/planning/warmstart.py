@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -209,8 +210,43 @@ def polyline_guess(
     return NodeSolution(X, Z, durations, node_violation(rows, X, s.n_col))
 
 
+def rephased_guess(
+    previous: CollocatedSolution,
+    ocp: MultiPhaseOCP,
+    xi0: np.ndarray,
+    rows: np.ndarray,
+    origin: tuple[float, float],
+    dt: float,
+    extension: float = 3.0,
+) -> NodeSolution | None:
+    """The previous trajectory from dt on (run straight on for up to ``extension`` past its
+    end), cut into the new phases where it first enters each next sub-region and ended where
+    it first leaves the last one; None if it never enters one. (Sub-regions fanning out from
+    the sensor meet only along a ray, which a sampled trajectory crosses but never hits.)
+    """
+    s = ocp.shape
+    t_old = np.linspace(dt, previous.T_p + extension, 240)
+    X = previous.extended_states(t_old)
+    x, y = X[IX] - origin[0], X[IY] - origin[1]
+    bounds, k = [0.0], 0
+    for i in range(s.n_phases - 1):
+        hits = np.flatnonzero(_distance(rows[i + 1], x[k:], y[k:]) <= 0.0)
+        if len(hits) == 0:
+            return None
+        k += int(hits[0])
+        bounds.append(max(t_old[k] - dt, bounds[-1] + MIN_PHASE))
+    inside_last = _distance(rows[-1], x[k:], y[k:]) <= 0.0
+    stay = int(np.argmin(inside_last)) if not inside_last.all() else len(inside_last)
+    bounds.append(max(t_old[k + max(stay - 1, 0)] - dt, bounds[-1] + MIN_PHASE))
+    return _recollocated(previous, ocp, np.diff(bounds), xi0, rows, origin, dt)
+
+
+def _distance(rows: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return (rows[:, 0:1] * x + rows[:, 1:2] * y - rows[:, 2:3]).max(axis=0)
+
+
 class Guess(NamedTuple):
-    """An initial guess, its kind ("shifted" or "polyline") and where it came from."""
+    """An initial guess, its kind ("shifted", "rephased", "polyline") and where it came from."""
 
     nodes: NodeSolution
     kind: str
@@ -236,16 +272,21 @@ def best_guess(
 ) -> Guess:
     """The initial guess for one OCP from the previous step's solutions (``age`` s old).
 
-    The best-fitting solution of this shape shifted by ``age`` that leaves the new sub-regions
-    by at most ``guess_tolerance``, else the cold polyline guess. (A solution of another shape
-    re-cut into the new phases was tried as a second choice and dropped: from it IPOPT
-    converged less often than from the polyline, docs/planner.md.)
+    In order of preference, the best-fitting one that leaves the new sub-regions by at most
+    ``guess_tolerance``: a solution of this shape shifted by ``age``, a solution of any shape
+    re-cut into the new phases, else the cold polyline guess.
     """
-    usable = [m for m in memory if m.T_p > age + s.t_exec and m.shape == ocp.shape]
+    usable = [m for m in memory if m.T_p > age + s.t_exec]
     best: tuple[float, Guess] | None = None
-    for previous in usable:
+    for previous in (m for m in usable if m.shape == ocp.shape):
         nodes = shifted_guess(previous, ocp, xi0, rows, origin, age)
         fit = max_violation(nodes)
         if fit <= s.guess_tolerance and (best is None or fit < best[0]):
             best = (fit, Guess(nodes, "shifted", previous))
+    if best is None:
+        for previous in usable:
+            nodes = rephased_guess(previous, ocp, xi0, rows, origin, age)
+            fit = math.inf if nodes is None else max_violation(nodes)
+            if fit <= s.guess_tolerance and (best is None or fit < best[0]):
+                best = (fit, Guess(nodes, "rephased", previous))
     return cold_guess(ocp, xi0, rows, goal, s) if best is None else best[1]
