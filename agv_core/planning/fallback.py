@@ -8,6 +8,9 @@ through a gap); else full braking with the wheel straightened.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
+import casadi as ca
 import numpy as np
 
 from agv_core.planning.halfplanes import SafeRegionTest
@@ -16,7 +19,7 @@ from agv_core.planning.settings import PlannerSettings
 from agv_core.planning.solution import trajectory_from_states
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
-from agv_core.vehicle.planning_model import rhs
+from agv_core.vehicle.planning_model import N_CONTROL, N_STATE, rhs
 
 U_STOPPED = 0.5  # [m/s]: below this the braking plan holds the speed instead of braking
 
@@ -76,6 +79,19 @@ def _pursuit(xi: np.ndarray, along: tuple, travelled: float, p: VehicleParams) -
     return float(np.clip(wanted, -limit, limit))
 
 
+@lru_cache(maxsize=8)
+def _rk4_step(p: VehicleParams, dt: float) -> ca.Function:
+    """One classical Runge-Kutta step of the planning model (Eq. 14), controls held, as one
+    CasADi SX function: a Python loop over numpy right-hand sides took about 0.1 s per
+    braking plan, a tenth of it this way."""
+    xi, z = ca.SX.sym("xi", N_STATE), ca.SX.sym("z", N_CONTROL)
+    k1 = rhs(xi, z, p)
+    k2 = rhs(xi + dt / 2 * k1, z, p)
+    k3 = rhs(xi + dt / 2 * k2, z, p)
+    k4 = rhs(xi + dt * k3, z, p)
+    return ca.Function("rk4", [xi, z], [xi + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+
+
 def braking_trajectory(
     state: PlanningState,
     p: VehicleParams,
@@ -96,6 +112,7 @@ def braking_trajectory(
          state.a_x_carry]
     )  # fmt: skip
     n = max(int(np.ceil(duration / dt)), 1)
+    step = _rk4_step(p, dt)
     out = np.empty((8, n + 1))
     out[:, 0] = xi
     for k in range(n):
@@ -103,15 +120,7 @@ def braking_trajectory(
         if along is not None and travelled <= along[0][-1]:
             delta_target = _pursuit(xi, along, travelled, p)
         z = _braking_controls(xi, p, delta_target, 1.0 if along is None else PATH_BRAKING)
-
-        def f(x: np.ndarray, z: np.ndarray = z) -> np.ndarray:
-            return rhs(x, z, p)
-
-        k1 = f(xi)
-        k2 = f(xi + dt / 2 * k1)
-        k3 = f(xi + dt / 2 * k2)
-        k4 = f(xi + dt * k3)
-        xi = xi + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xi = np.asarray(step(xi, z), dtype=float).ravel()
         if xi[3] <= U_STOPPED:
             xi[3], xi[7] = max(xi[3], p.U_min), max(xi[7], 0.0)
         travelled += float(np.hypot(xi[0] - out[0, k], xi[1] - out[1, k]))
