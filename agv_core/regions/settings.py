@@ -71,7 +71,7 @@ class RegionSettings:
         require_positive(self, "truck_width", "truck_length", "wheelbase", "K_zyr", "simplify_tol",
                          "brake_jerk")  # fmt: skip
         require_non_negative(self, "margin_buffer", "jump_threshold", "jump_factor",
-                             "steep_factor", "brake_decel", "reach_tol")  # fmt: skip
+                             "steep_factor", "brake_decel", "reach_tol", "K_zx")  # fmt: skip
         if not 0.0 < self.delta_max_deg < 90.0:
             raise ValueError("RegionSettings.delta_max_deg: must be in (0, 90)")
         if not 1.0 <= self.max_chord_deg <= 60.0:

@@ -39,6 +39,10 @@ def test_margin_is_half_the_width_plus_the_buffer() -> None:
         ("max_sequences", -1),
         ("simplify_tol", float("nan")),
         ("F_z_threshold", 7000.0),
+        ("brake_levels", 0),
+        ("brake_jerk", 0.0),
+        ("K_zx", -1.0),
+        ("brake_decel", 20.0),
     ],
 )
 def test_bad_settings_are_refused_naming_the_field(field: str, value: float) -> None:
