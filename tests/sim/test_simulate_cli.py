@@ -2,11 +2,11 @@
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from tests.cli import agv, refusal
 
 SHORT = """
 name = "short"
@@ -31,17 +31,11 @@ KEYS = {
 }  # fmt: skip
 
 
-def agv(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=600
-    )
-
-
 def test_a_short_run_writes_summary_trace_and_figures(tmp_path):
     scenario = tmp_path / "short.toml"
     scenario.write_text(SHORT)
     out = tmp_path / "out"
-    result = agv("simulate", str(scenario), "--mode", "both", "--out", str(out))
+    result = agv("simulate", str(scenario), "--mode", "both", "--out", str(out), timeout=600)
     assert result.returncode == 0, result.stderr
     for mode in ("variable", "constant"):
         summary = json.loads((out / mode / "summary.json").read_text())
@@ -70,10 +64,8 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, text, fiel
     scenario = tmp_path / "bad.toml"
     scenario.write_text(text)
     out = tmp_path / "out"
-    result = agv("simulate", str(scenario), "--out", str(out))
-    assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "bad.toml" in lines[0] and field in lines[0]
+    line = refusal(agv("simulate", str(scenario), "--out", str(out)))
+    assert "bad.toml" in line and field in line
     assert not out.exists()
 
 

@@ -5,6 +5,7 @@ import time
 
 import pytest
 
+from tests.cli import refusal
 from tests.sweep.conftest import EASY, agv
 
 
@@ -34,12 +35,10 @@ def free_port() -> int:
 )
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, words):
     out = tmp_path / "out"
-    result = agv("bench", "fields", *args, "--out", str(out))
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("agv bench fields: ")
+    line = refusal(agv("bench", "fields", *args, "--out", str(out)))
+    assert line.startswith("agv bench fields: ")
     for word in words:
-        assert word in lines[0]
+        assert word in line
     assert not out.exists()
 
 
@@ -49,9 +48,8 @@ def test_an_unreachable_scheduler_exits_2_quickly(tmp_path):
     started = time.monotonic()
     result = agv("bench", "fields", "--n", "2", "--scheduler", address, "--out", str(out))
     assert time.monotonic() - started < 20
-    assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--scheduler" in lines[0] and address in lines[0]
+    line = refusal(result)
+    assert "--scheduler" in line and address in line
     assert not out.exists()
 
 
