@@ -199,8 +199,7 @@ class _BrakingTurns:
 
 def _reachable_through(
     cells: Sequence[Cell],
-    nb: Sequence[Sequence[int]],
-    first: int | None,
+    paths: dict[int, tuple[int, ...]],
     feasible: list[bool],
     settings: RegionSettings,
     speed: float,
@@ -210,9 +209,8 @@ def _reachable_through(
     """``feasible`` with False for the openings whose fewest sub-regions leading to them no
     braking turn can follow: one must reach the last of the leading run that holds the sensor
     inside that run (beyond it, behind a corner, the run is not star-shaped)."""
-    if first is None or not settings.reach_test:
+    if not paths or not settings.reach_test:
         return feasible
-    paths = shortest_paths(nb, first)
     out, turns = list(feasible), _BrakingTurns(cells, settings, speed, accel, 1.6 * range_max)
     for i, c in enumerate(cells):
         path = paths.get(i)
@@ -289,9 +287,10 @@ def process(
     openings = [i for i, c in enumerate(cells) if c.kind == "opening"]
     feasible = _feasible(cells, openings, radius)
     first = _first(cells)
-    feasible = _reachable_through(cells, nb, first, feasible, settings, speed, accel, params.range)
+    paths = {} if first is None else shortest_paths(nb, first)
+    feasible = _reachable_through(cells, paths, feasible, settings, speed, accel, params.range)
     sequences = rank_sequences(
-        first,
+        paths,
         nb,
         openings,
         feasible,

@@ -67,7 +67,7 @@ def direction_score(direction: np.ndarray, goal_direction: np.ndarray) -> float:
 
 
 def rank_sequences(
-    first: int | None,
+    paths: dict[int, tuple[int, ...]],
     neighbours: Sequence[Sequence[int]],
     openings: Sequence[int],
     feasible: Sequence[bool],
@@ -78,12 +78,12 @@ def rank_sequences(
 ) -> tuple[RegionSequence, ...]:
     """One sequence per gap, to its best feasible opening; best score first.
 
+    ``paths`` are the ``shortest_paths`` from the first sub-region (empty without one).
     Openings whose range edge is narrower than ``min_width`` (slivers behind a corner) are not
     targets, though a sequence may pass through them.
     """
-    if first is None or max_sequences <= 0:
+    if max_sequences <= 0:
         return ()
-    paths = shortest_paths(neighbours, first)
     best = []
     for group in gaps(openings, neighbours):
         candidates = [i for i in group if feasible[i] and i in paths and widths[i] >= min_width]

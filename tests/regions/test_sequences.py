@@ -27,15 +27,16 @@ def test_one_sequence_per_gap_to_its_best_feasible_opening() -> None:
     scores = [0.1, 0.0, 0.0, 0.5, 0.9]
     feasible = [True] * 5
     widths = [10.0] * 5
-    seqs = rank_sequences(2, CHAIN, [0, 3, 4], feasible, scores, widths, 2.0, 3)
+    paths = shortest_paths(CHAIN, 2)
+    seqs = rank_sequences(paths, CHAIN, [0, 3, 4], feasible, scores, widths, 2.0, 3)
     assert [s.indices for s in seqs] == [(2, 3, 4), (2, 1, 0)]
     feasible[4] = False
-    seqs = rank_sequences(2, CHAIN, [0, 3, 4], feasible, scores, widths, 2.0, 3)
+    seqs = rank_sequences(paths, CHAIN, [0, 3, 4], feasible, scores, widths, 2.0, 3)
     assert [s.indices for s in seqs] == [(2, 3), (2, 1, 0)]
     widths[3] = 1.0
-    seqs = rank_sequences(2, CHAIN, [0, 3, 4], feasible, scores, widths, 2.0, 1)
+    seqs = rank_sequences(paths, CHAIN, [0, 3, 4], feasible, scores, widths, 2.0, 1)
     assert [s.indices for s in seqs] == [(2, 1, 0)]
-    assert rank_sequences(None, CHAIN, [0], feasible, scores, widths, 2.0, 3) == ()
+    assert rank_sequences({}, CHAIN, [0], feasible, scores, widths, 2.0, 3) == ()
 
 
 def _disks(radius: float, scale: float) -> Polygon:
