@@ -6,6 +6,7 @@ line simplification -> safety margin -> partition into sub-regions -> feasibilit
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -163,28 +164,27 @@ class _BrakingTurns:
     ) -> None:  # fmt: skip
         self._cells, self._settings = cells, settings
         self._speed, self._accel, self._length = speed, accel, length
-        self._turns: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._inside: dict[tuple[float, tuple[int, ...]], np.ndarray] = {}
 
-    def _made(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if self._turns is None:
-            s = self._settings
-            duration = self._length / max(self._speed, 1.0)
-            dt = max(TURN_STEP / max(self._speed, 1.0), duration / 400)
-            t = np.arange(0.0, duration, dt)
-            levels = np.linspace(s.brake_decel, 0.0, int(s.brake_levels))
-            speeds, decels = braking_speeds(self._speed, t, levels, s.brake_jerk, self._accel)
-            points, valid = braking_turns(speeds, s.turning_radii(speeds, decels), dt)
-            theta = np.arctan2(points[..., 1], points[..., 0])
-            keep = bounding(theta, valid)
-            n = int(keep.sum(axis=1).max())
-            self._turns = (points[:, :n], keep[:, :n], theta[:, :n])
-        return self._turns
+    @cached_property
+    def _turns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Points, bounding mask and polar angles of the left turns, (levels, n)."""
+        s = self._settings
+        duration = self._length / max(self._speed, 1.0)
+        dt = max(TURN_STEP / max(self._speed, 1.0), duration / 400)
+        t = np.arange(0.0, duration, dt)
+        levels = np.linspace(s.brake_decel, 0.0, int(s.brake_levels))
+        speeds, decels = braking_speeds(self._speed, t, levels, s.brake_jerk, self._accel)
+        points, valid = braking_turns(speeds, s.turning_radii(speeds, decels), dt)
+        theta = np.arctan2(points[..., 1], points[..., 0])
+        keep = bounding(theta, valid)
+        n = int(keep.sum(axis=1).max())
+        return points[:, :n], keep[:, :n], theta[:, :n]
 
     def _in_run(self, side: float, run: tuple[int, ...]) -> np.ndarray:
         if (side, run) not in self._inside:
             c = self._cells[run[-1]]
-            points = self._made()[0] * np.array([1.0, side])
+            points = self._turns[0] * np.array([1.0, side])
             inside = np.all(points @ c.normals.T <= c.offsets + self._settings.reach_tol, axis=2)
             if len(run) > 1:
                 inside |= self._in_run(side, run[:-1])
@@ -193,7 +193,7 @@ class _BrakingTurns:
 
     def reach(self, run: Sequence[int], span: tuple[float, float]) -> bool:
         side = 1.0 if span[0] > 0.0 else -1.0
-        _, keep, theta = self._made()
+        _, keep, theta = self._turns
         return turns_reach(theta, keep, self._in_run(side, tuple(run)), span)
 
 
