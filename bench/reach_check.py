@@ -19,22 +19,10 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
-from solve_time import FIELDS, VEHICLE, drive, gate_polygons
+from solve_time import FIELDS, VEHICLE, drive
 
 from agv_core.planning import Planner, PlannerSettings, PlanningState, union_test
 from agv_core.regions import RegionSettings, process
-from agv_core.sensing.lidar import LidarParams, ObstacleSet, scan
-from agv_core.sim.scenario import load
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _worlds() -> dict[str, tuple[ObstacleSet, LidarParams]]:
-    sc = load(ROOT / "assets" / "scenarios" / "paper_s1.toml")
-    return {
-        "paper_s1": (ObstacleSet.from_polygons(list(sc.world().obstacles)), sc.lidar),
-        "gates": (ObstacleSet.from_polygons(gate_polygons()), LidarParams()),
-    }
 
 
 def check(seeds: list[int]) -> dict[str, dict[str, float]]:
@@ -43,7 +31,7 @@ def check(seeds: list[int]) -> dict[str, dict[str, float]]:
     long = Planner(PlannerSettings(solve_time_cap=5.0, step_time_cap=30.0), VEHICLE)
     circles, reach = RegionSettings(reach_test=False), RegionSettings()
     out = {}
-    for name, (obstacles, lidar) in _worlds().items():
+    for name in ("paper_s1", "gates"):
         field = FIELDS[name]()
         goal = (field.goal.x, field.goal.y)
         row = {"states": 0, "sequences": 0, "removed": 0, "solvable": 0, "removed_slack_m": []}
@@ -51,7 +39,7 @@ def check(seeds: list[int]) -> dict[str, dict[str, float]]:
         for seed in seeds:
             drive(planner, field, 120, seed, lambda st, _plan, keep=states: keep.append(st))
         for s in states:
-            sensed = scan((s.x, s.y, s.psi), obstacles, lidar)
+            sensed = field.scan_at(s)
             kw = {"goal": goal, "speed": max(s.U, 0.0), "accel": s.a_x_carry}
             loose, tight = process(sensed, circles, **kw), process(sensed, reach, **kw)
             ruled_out = {q.index for q in tight.sub_regions if not q.feasible}

@@ -45,7 +45,7 @@ from agv_core.planning import (
 )
 from agv_core.planning.settings import default_ipopt_options
 from agv_core.regions import process
-from agv_core.sensing.lidar import LidarParams, ObstacleSet, scan
+from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan
 from agv_core.sim.scenario import load
 from agv_core.vehicle.params import VehicleParams
 
@@ -69,6 +69,7 @@ class Field:
     start: tuple[float, float, float, float]  # x, y, psi, U
     goal: Goal
     regions_at: Callable[[PlanningState], Sequences]
+    scan_at: Callable[[PlanningState], Scan] | None = None  # the LIDAR fields' scan
 
 
 def gate_polygons() -> list[Polygon]:
@@ -84,15 +85,17 @@ def gate_polygons() -> list[Polygon]:
 def lidar_field(name: str, obstacles: list[Polygon], lidar: LidarParams, start, goal) -> Field:
     obstacle_set = ObstacleSet.from_polygons(obstacles)
 
+    def scan_at(state: PlanningState) -> Scan:
+        return scan((state.x, state.y, state.psi), obstacle_set, lidar)
+
     def regions_at(state: PlanningState) -> Sequences:
-        sensed = scan((state.x, state.y, state.psi), obstacle_set, lidar)
         region = process(
-            sensed, goal=(goal.x, goal.y), speed=max(state.U, 0.0), accel=state.a_x_carry
+            scan_at(state), goal=(goal.x, goal.y), speed=max(state.U, 0.0), accel=state.a_x_carry
         )
         sequences = [[region.sub_regions[i] for i in q.indices] for q in region.sequences]
         return sequences, [q.indices for q in region.sequences], union_test(region.sub_regions)
 
-    return Field(name, start, goal, regions_at)
+    return Field(name, start, goal, regions_at, scan_at)
 
 
 def paper_s1() -> Field:
