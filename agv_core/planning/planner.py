@@ -341,7 +341,9 @@ class Planner:
     def _guess(self, ocp: MultiPhaseOCP, step: _Step, rows: np.ndarray) -> Guess:
         s = self.settings
         memory = self._memory if s.warm_start else []
-        return best_guess(memory, self._memory_age, ocp, step.xi0, rows, step.origin, step.goal, s)
+        return best_guess(
+            memory, self._memory_age, ocp, step.xi0, rows, step.origin, step.goal, s, step.T_p_min
+        )
 
     def _fallback(
         self,

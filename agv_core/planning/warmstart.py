@@ -217,12 +217,15 @@ def rephased_guess(
     rows: np.ndarray,
     origin: tuple[float, float],
     dt: float,
+    min_horizon: float = 0.0,
     extension: float = 3.0,
 ) -> NodeSolution | None:
     """The previous trajectory from dt on (run straight on for up to ``extension`` past its
     end), cut into the new phases where it first enters each next sub-region and ended where
-    it first leaves the last one; None if it never enters one. (Sub-regions fanning out from
-    the sensor meet only along a ray, which a sampled trajectory crosses but never hits.)
+    it first leaves the last one; None if it never enters one, or if it leaves the last one
+    before ``min_horizon`` (the step's horizon floor, Eq. 13: a guess that starts outside its
+    last sub-region would collapse to a 0.01 s horizon). (Sub-regions fanning out from the
+    sensor meet only along a ray, which a sampled trajectory crosses but never hits.)
     """
     s = ocp.shape
     t_old = np.linspace(dt, previous.T_p + extension, 240)
@@ -238,6 +241,8 @@ def rephased_guess(
     inside_last = _distance(rows[-1], x[k:], y[k:]) <= 0.0
     stay = int(np.argmin(inside_last)) if not inside_last.all() else len(inside_last)
     bounds.append(max(t_old[k + max(stay - 1, 0)] - dt, bounds[-1] + MIN_PHASE))
+    if bounds[-1] < min_horizon:
+        return None
     return _recollocated(previous, ocp, np.diff(bounds), xi0, rows, origin, dt)
 
 
@@ -269,12 +274,14 @@ def best_guess(
     origin: tuple[float, float],
     goal: np.ndarray,
     s: PlannerSettings,
+    min_horizon: float = 0.0,
 ) -> Guess:
     """The initial guess for one OCP from the previous step's solutions (``age`` s old).
 
     In order of preference, the best-fitting one that leaves the new sub-regions by at most
     ``guess_tolerance``: a solution of this shape shifted by ``age``, a solution of any shape
-    re-cut into the new phases, else the cold polyline guess.
+    re-cut into the new phases that stays in them for ``min_horizon``, else the cold polyline
+    guess.
     """
     usable = [m for m in memory if m.T_p > age + s.t_exec]
     best: tuple[float, Guess] | None = None
@@ -285,7 +292,7 @@ def best_guess(
             best = (fit, Guess(nodes, "shifted", previous))
     if best is None:
         for previous in usable:
-            nodes = rephased_guess(previous, ocp, xi0, rows, origin, age)
+            nodes = rephased_guess(previous, ocp, xi0, rows, origin, age, min_horizon)
             fit = math.inf if nodes is None else max_violation(nodes)
             if fit <= s.guess_tolerance and (best is None or fit < best[0]):
                 best = (fit, Guess(nodes, "rephased", previous))

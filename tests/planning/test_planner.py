@@ -223,3 +223,39 @@ def test_braking_along_the_path_is_refused_when_it_leaves_the_safe_region(cache)
     plan = planner.plan(state, [[unreachable]], goal, safe_region=lambda x, y: y < -1e9)
     assert plan.is_fallback and plan.reason.endswith(": braking")
     assert abs(plan.trajectory.delta_f[-1]) < abs(plan.trajectory.delta_f[0]) + 1e-9
+
+
+def test_a_cold_plan_with_the_goal_in_range_converges(cache):
+    # The cold guess ends on the goal, where psi_frg (Eq. 28) = atan2(0, 0) has no derivative:
+    # IPOPT must still start from finite numbers and converge.
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    near = Goal(0.0, 60.0, NORTH)
+    plan = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 15.0), [[corridor_north()]], near)
+    best = plan.candidates[0]
+    assert best.converged, best.status
+    assert not plan.is_fallback
+    assert np.hypot(plan.trajectory.x[-1], plan.trajectory.y[-1] - near.y) < 5.0
+
+
+def test_a_previous_plan_that_leaves_the_new_sub_region_at_once_is_not_re_cut_into_it(cache):
+    # The previous (two-phase) plan runs up x = 0; the new sub-region is a wedge whose left edge
+    # leans 5 deg to the right from 1 m left of the truck, so that plan leaves it after 11 m.
+    # Re-cut into it, the guess would stop there: a 0.8 s horizon, far below the floor of
+    # Eq. (13) (2.8 s at 15 m/s). The cold polyline guess is used instead.
+    planner = Planner(TEST_SETTINGS, cache=cache)
+    near = ConvexRegion.from_rows([(1, 0, 5.0), (-1, 0, 5.0), (0, -1, 5.0), (0, 1, 30.0)])
+    first = planner.plan(
+        PlanningState.first(0.0, 0.0, NORTH, 15.0), [[near, corridor_north()]], GOAL
+    )
+    assert first.best.success and first.best.solution.nodes.durations.size == 2
+    tr = first.trajectory
+    state = PlanningState.measured(
+        *(float(tr.at(0.5, k)) for k in ("x", "y", "psi", "U", "V", "r")), first
+    )
+    assert abs(state.x) < 0.3
+    lean = np.tan(np.radians(5.0))
+    edge = (-1.0, lean, 1.0 - state.x + lean * state.y)  # x >= state.x - 1 + lean (y - y0)
+    east = ConvexRegion.from_rows([edge, (1, 0, 40.0), (0, -1, 5.0 - state.y)], "opening")
+    second = planner.plan(state, [[east]], GOAL)
+    assert second.best is not None and second.best.initial_guess == "polyline"
+    assert second.best.converged
