@@ -29,6 +29,7 @@ LOAD_SCALE = 1000.0  # lift-off rows in kN: rows of O(1) for IPOPT
 # and fade the psi_diff term out within about 10 m of the goal.
 GOAL_SMOOTHING = 1.0
 PSI_FADE_DISTANCE = 10.0
+AT_GOAL = 1e-6  # [m]: closer than this psi_frg is taken as 0 (a cold guess ends on the goal)
 
 
 @dataclass(frozen=True)
@@ -279,7 +280,11 @@ class MultiPhaseOCP:
         s_0 = ca.sqrt(ca.sumsqr(P.xi0[[IX, IY]] - P.goal) + GOAL_SMOOTHING**2)
         d2_T = ca.sumsqr(end[[IX, IY]] - P.goal)
         s_T = ca.sqrt(d2_T + GOAL_SMOOTHING**2)
-        psi_frg = ca.atan2(P.goal[1] - end[IY], P.goal[0] - end[IX])
+        to_goal = P.goal - end[[IX, IY]]
+        at_goal = d2_T < AT_GOAL**2  # atan2(0, 0) has no derivative; psi_fade is 0 there
+        psi_frg = ca.atan2(
+            ca.if_else(at_goal, 0.0, to_goal[1]), ca.if_else(at_goal, 1.0, to_goal[0])
+        )
         psi_diff = ca.atan2(ca.sin(end[IPSI] - psi_frg), ca.cos(end[IPSI] - psi_frg))
         psi_fade = d2_T / (d2_T + PSI_FADE_DISTANCE**2)
         return (
