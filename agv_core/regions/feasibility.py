@@ -39,7 +39,9 @@ __all__ = ["bounding", "braking_speeds", "braking_turns", "reachable", "turns_re
 def _inside_interval(
     p0: np.ndarray, d: np.ndarray, centre: np.ndarray, radius: float
 ) -> np.ndarray:
-    """Per segment p0 + t d, the (t_lo, t_hi) of its part inside the disk (lo > hi: none)."""
+    """Per segment p0 + t d, the (t_lo, t_hi) of its part inside the disk (lo > hi: none).
+
+    ``centre`` is the disk's centre, or one per segment (n, 2)."""
     w = p0 - centre
     a = np.einsum("ij,ij->i", d, d)
     b = 2.0 * np.einsum("ij,ij->i", d, w)
@@ -71,8 +73,9 @@ def reachable(polygons: Sequence[np.ndarray], turning_radius: float) -> list[boo
     local = np.arange(len(p0)) - start[owner]
     p1 = p0[start[owner] + (local + 1) % sizes[owner]]
     d = p1 - p0
-    left = _inside_interval(p0, d, np.array([0.0, turning_radius]), turning_radius)
-    right = _inside_interval(p0, d, np.array([0.0, -turning_radius]), turning_radius)
+    centres = np.repeat([[0.0, turning_radius], [0.0, -turning_radius]], len(p0), axis=0)
+    both = _inside_interval(np.vstack([p0, p0]), np.vstack([d, d]), centres, turning_radius)
+    left, right = both[: len(p0)], both[len(p0) :]  # both disks at once
     eps = _EDGE_EPS  # the sensor's own point lies on both circles
     overlap = np.maximum(left[:, 0], right[:, 0]) <= np.minimum(left[:, 1], right[:, 1]) + eps
     joint = (
@@ -140,6 +143,6 @@ def turns_reach(
     n = sweep.shape[1]
     arrived = keep & (sweep >= target)
     left = keep & ~inside
-    first_in = np.where(arrived.any(axis=1), np.argmax(arrived, axis=1), n)
-    first_out = np.where(left.any(axis=1), np.argmax(left, axis=1), n)
-    return bool(np.any((first_in < first_out) | (first_out == n)))
+    first_in = np.where(arrived.any(axis=1), arrived.argmax(axis=1), n)
+    first_out = np.where(left.any(axis=1), left.argmax(axis=1), n)
+    return bool(((first_in < first_out) | (first_out == n)).any())

@@ -20,6 +20,7 @@ Everything here is in the sensor frame.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from collections.abc import Sequence
@@ -34,46 +35,84 @@ _MIN_LOSS = 0.5
 
 
 Line = tuple[tuple[float, float], float, float, float]
-
-
-def _hull_chain(points: list[tuple[float, float, float]], turn: float) -> list[tuple[float, float]]:
-    """Hull chain of angle-sorted points: right turns (turn=-1) face the sensor, left away."""
-    chain: list[tuple[float, float]] = []
-    for _, x, y in points:
-        if chain and abs(x - chain[-1][0]) + abs(y - chain[-1][1]) < 1e-7:
-            continue
-        while len(chain) >= 2:
-            (ax, ay), (bx, by) = chain[-2], chain[-1]
-            if turn * ((bx - ax) * (y - by) - (by - ay) * (x - bx)) <= 0.0:
-                chain.pop()
-            else:
-                break
-        chain.append((x, y))
-    return chain
-
-
 Polar = tuple[float, float, float]  # angle, x, y
+_Node = tuple[float, float, "_Node | None"]  # x, y and the node below: a persistent stack
+
+
+def _push(top: _Node | None, x: float, y: float, turn: float) -> _Node | None:
+    """One step of the monotone hull chain: pop the points the new one turns past, push it
+    (unless it repeats the top within 1e-7). Right turns (turn=-1) face the sensor."""
+    if top is not None and abs(x - top[0]) + abs(y - top[1]) < 1e-7:
+        return top
+    while top is not None and top[2] is not None:
+        bx, by, below = top
+        ax, ay = below[0], below[1]
+        if turn * ((bx - ax) * (y - by) - (by - ay) * (x - bx)) <= 0.0:
+            top = below
+        else:
+            break
+    return (x, y, top)
+
+
+class _Hull:
+    """The far (or near) vertices of a growing group of pieces, sorted by angle (then by
+    distance, nearest first for the far line), with the hull chain of every prefix.
+
+    The chains share their nodes (``_Node``), so adding the next piece's vertices, which go in
+    at the end of the angles but one, redoes the chain only from where they go in.
+    """
+
+    def __init__(self, far: bool) -> None:
+        self.far = far
+        self._sign = 1.0 if far else -1.0
+        self._keys: list[tuple[float, float]] = []
+        self._points: list[tuple[float, float]] = []
+        self._tops: list[_Node | None] = []  # the chain of each prefix of the points
+
+    def add(self, points: list[Polar]) -> None:
+        """Insert points in order (after the equal ones: a stable sort of all points so far)."""
+        keys, tops, first = self._keys, self._tops, len(self._keys)
+        for angle, x, y in points:
+            key = (angle, self._sign * (x**2 + y**2))
+            i = bisect.bisect_right(keys, key)
+            keys.insert(i, key)
+            self._points.insert(i, (x, y))
+            if i < first:
+                first = i
+        del tops[first:]
+        top = tops[-1] if tops else None
+        for x, y in self._points[first:]:
+            top = _push(top, x, y, -self._sign)
+            tops.append(top)
+
+    def chain(self) -> list[tuple[float, float]]:
+        """Hull chain of all the points, in angle order."""
+        out = []
+        node = self._tops[-1] if self._tops else None
+        while node is not None:
+            out.append((node[0], node[1]))
+            node = node[2]
+        out.reverse()
+        return out
 
 
 def _polar_points(cell: Cell, rows: tuple[int, int]) -> list[Polar]:
     """Two vertices of a piece with their angles, the start and stop rays' angles exact."""
-    (x0, y0), (x1, y1) = cell.vertices[list(rows)].tolist()
+    vertices = cell.vertices.tolist()
+    (x0, y0), (x1, y1) = vertices[rows[0]], vertices[rows[1]]
     return [(cell.start, x0, y0), (cell.stop, x1, y1)]
 
 
-def _support_line(points: list[Polar], start: float, stop: float, far: bool) -> Line | None:
+def _support_line(hull: _Hull, start: float, stop: float) -> Line | None:
     """Far line (all points beyond it, largest triangle) or near line (all before, smallest).
 
     Returns the unit normal (pointing away from the sensor), offset and depths at start, stop.
     """
-    pts = list(points)
-    sign = 1.0 if far else -1.0
-    pts.sort(key=lambda p: (p[0], sign * (p[1] ** 2 + p[2] ** 2)))
-    chain = _hull_chain(pts, -sign)
+    sign = 1.0 if hull.far else -1.0
     ca, sa, cb, sb = math.cos(start), math.sin(start), math.cos(stop), math.sin(stop)
     best: Line | None = None
     best_value = -math.inf
-    for (x0, y0), (x1, y1) in itertools.pairwise(chain):
+    for (x0, y0), (x1, y1) in itertools.pairwise(hull.chain()):
         length = math.hypot(x1 - x0, y1 - y0)
         nx, ny = (y1 - y0) / length, (x0 - x1) / length
         c = nx * x0 + ny * y0
@@ -89,16 +128,16 @@ def _support_line(points: list[Polar], start: float, stop: float, far: bool) -> 
 
 
 def _far_near(
-    group: Sequence[Cell], far_pts: list[Polar], near_pts: list[Polar]
+    group: Sequence[Cell], far_hull: _Hull, near_hull: _Hull
 ) -> tuple[Line, Line | None] | None:
     """Far (and, behind a corner, near) line of the merged piece, or None if there is none."""
     start, stop = group[0].start, group[-1].stop
     if stop - start >= math.pi - 0.05:
         return None
-    far = _support_line(far_pts, start, stop, True)
+    far = _support_line(far_hull, start, stop)
     if far is None or group[0].apex:
         return None if far is None else (far, None)
-    near = _support_line(near_pts, start, stop, False)
+    near = _support_line(near_hull, start, stop)
     if near is None or near[2] >= far[2] - 1e-6 or near[3] >= far[3] - 1e-6:
         return None
     return far, near
@@ -174,25 +213,23 @@ def _chains(cells: Sequence[Cell], nb: Sequence[Sequence[int]]) -> list[list[int
 
 
 def _try_merge(
-    cells: Sequence[Cell],
-    members: Sequence[int],
-    points: tuple[list[Polar], list[Polar]],
-    outside: set[int],
+    group: Sequence[Cell],
+    hulls: tuple[_Hull, _Hull],
+    area: float,
+    outside: Sequence[Cell],
     max_loss: float,
 ) -> tuple[Line, Line | None] | None:
-    """Lines of the merged piece of ``members`` if it loses little area and keeps every outside
-    neighbour, else None."""
-    group = [cells[i] for i in members]
-    lines = _far_near(group, *points)
+    """Lines of the merged piece of ``group`` (of total ``area``) if it loses little area and
+    keeps every ``outside`` neighbour, else None."""
+    lines = _far_near(group, *hulls)
     if lines is None:
         return None
-    area = sum(c.area for c in group)
     if _piece_area(group, *lines) < area - max(max_loss * area, _MIN_LOSS):
         return None
     far, near = lines
     left = (group[0].left[0], near[2] if near else 0.0, far[2])
     right = (group[-1].right[0], near[3] if near else 0.0, far[3])
-    if all(sides_meet(left, right, cells[j].left, cells[j].right) for j in outside):
+    if all(sides_meet(left, right, cell.left, cell.right) for cell in outside):
         return lines
     return None
 
@@ -205,16 +242,24 @@ def _greedy(
     g0 = 0
     while g0 < len(chain):
         end, best = g0 + 1, None
-        far_pts = _polar_points(cells[chain[g0]], (1, 2))
-        near_pts = [] if cells[chain[g0]].apex else _polar_points(cells[chain[g0]], (0, 3))
-        outside = set(nb[chain[g0]])
+        first = cells[chain[g0]]
+        hulls = (_Hull(far=True), _Hull(far=False))
+        hulls[0].add(_polar_points(first, (1, 2)))
+        if not first.apex:
+            hulls[1].add(_polar_points(first, (0, 3)))
+        group, area = [first], 0.0 + first.area  # summed in order, as sum() would
+        members, outside = {chain[g0]}, set(nb[chain[g0]])
         for g1 in range(g0 + 2, len(chain) + 1):
             new = cells[chain[g1 - 1]]
-            far_pts = far_pts + _polar_points(new, (1, 2))
+            hulls[0].add(_polar_points(new, (1, 2)))
             if not new.apex:
-                near_pts = near_pts + _polar_points(new, (0, 3))
-            outside = (outside | set(nb[chain[g1 - 1]])) - set(chain[g0:g1])
-            lines = _try_merge(cells, chain[g0:g1], (far_pts, near_pts), outside, max_loss)
+                hulls[1].add(_polar_points(new, (0, 3)))
+            group.append(new)
+            area += new.area
+            members.add(chain[g1 - 1])
+            outside.update(nb[chain[g1 - 1]])
+            outside -= members
+            lines = _try_merge(group, hulls, area, [cells[j] for j in outside], max_loss)
             if lines is None:
                 break
             end, best = g1, lines
@@ -227,36 +272,46 @@ def prune_slivers(
     cells: Sequence[Cell], min_area: float
 ) -> tuple[list[Cell], tuple[tuple[int, ...], ...]]:
     """Drop pieces smaller than ``min_area`` that have at most one neighbour (dead-end slivers)."""
-    cells = list(cells)
+    cells, nb = list(cells), neighbours(cells)
     while True:
-        nb = neighbours(cells)
         drop = {i for i, c in enumerate(cells) if len(nb[i]) <= 1 and c.area < min_area}
         if not drop:
             return cells, nb
         cells = [c for i, c in enumerate(cells) if i not in drop]
+        nb = _renumbered(nb, drop)
+
+
+def _renumbered(nb: Sequence[Sequence[int]], drop: set[int]) -> tuple[tuple[int, ...], ...]:
+    """The neighbours left among the cells that remain after dropping ``drop``, renumbered
+    (being neighbours depends only on the two cells)."""
+    new = {i: k for k, i in enumerate(i for i in range(len(nb)) if i not in drop)}
+    return tuple(tuple(new[j] for j in nb[i] if j in new) for i in new)
+
+
+def _chord_of(cell: Cell) -> tuple[float, float, float]:
+    """Normal (x, y) and offset of an opening sector's range chord."""
+    (nx, ny), c = cell.normals[2].tolist(), float(cell.offsets[2])
+    return nx, ny, c
+
+
+def _same_normal(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+    return max(abs(a[0] - b[0]), abs(a[1] - b[1])) <= 1e-9
 
 
 def _opening_pair(group: Sequence[Cell]) -> Cell | None:
     """Neighbouring opening sectors as one sector with their (at most two) chords."""
-    lines: list[tuple[np.ndarray, float]] = []
-    for cell in group:
-        n, c = cell.normals[2], cell.offsets[2]
-        if not lines or np.abs(lines[-1][0] - n).max() > 1e-9 or abs(lines[-1][1] - c) > 1e-7:
-            lines.append((n, c))
+    chords = [_chord_of(cell) for cell in group]
+    lines: list[int] = []  # the first cell on each chord line
+    for i, chord in enumerate(chords):
+        last = chords[lines[-1]] if lines else None
+        if last is None or not _same_normal(last, chord) or abs(last[2] - chord[2]) > 1e-7:
+            lines.append(i)
     if len(lines) > 2 or group[-1].stop - group[0].start >= np.pi - 0.05:
         return None
-    joints = [cell.vertices[2] for cell in group[:-1]]
     verts = [np.zeros(2), group[0].vertices[1]]
-    if len(lines) == 2:
-        verts.append(
-            joints[
-                [
-                    i
-                    for i, cell in enumerate(group[:-1])
-                    if np.abs(cell.normals[2] - lines[0][0]).max() <= 1e-9
-                ][-1]
-            ]
-        )
+    if len(lines) == 2:  # the joint of the two chords
+        i = [i for i in range(len(group) - 1) if _same_normal(chords[i], chords[lines[0]])][-1]
+        verts.append(group[i].vertices[2])
     verts.append(group[-1].vertices[2])
     first, last = group[0], group[-1]
     return Cell(
@@ -265,9 +320,12 @@ def _opening_pair(group: Sequence[Cell]) -> Cell | None:
         kind="opening",
         vertices=np.array(verts),
         normals=np.vstack(
-            [first.normals[:2] * [[1], [0]] + last.normals[:2] * [[0], [1]], [n for n, _ in lines]]
+            [
+                first.normals[:2] * [[1], [0]] + last.normals[:2] * [[0], [1]],
+                [group[i].normals[2] for i in lines],
+            ]
         ),
-        offsets=np.array([0.0, 0.0, *[c for _, c in lines]]),
+        offsets=np.array([0.0, 0.0, *[group[i].offsets[2] for i in lines]]),
         apex=True,
         left=first.left,
         right=last.right,
@@ -289,7 +347,7 @@ def pair_openings(
     )
     bins: dict[int, list[list[int]]] = {}
     for i in sectors:
-        k = int(np.floor((0.5 * (cells[i].start + cells[i].stop) + step) / (2.0 * step)))
+        k = math.floor((0.5 * (cells[i].start + cells[i].stop) + step) / (2.0 * step))
         runs = bins.setdefault(k, [])
         if runs and cells[runs[-1][-1]].right[0] == cells[i].left[0]:
             runs[-1].append(i)

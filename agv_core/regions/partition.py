@@ -73,9 +73,10 @@ def _lines(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     c = np.einsum("ij,ij->i", n, edges[:, :2])
     flip = (c < -1e-12) | ((np.abs(c) <= 1e-12) & (n[:, 0] < 0))
     n[flip], c[flip] = -n[flip], -c[flip]
-    key = np.column_stack([np.round(n * 1e9), np.round(c * 1e7)])
-    _, ids = np.unique(key, axis=0, return_inverse=True)
-    return n, c, ids.reshape(-1)
+    key = np.column_stack([np.round(n * 1e9), np.round(c * 1e7)]).tolist()
+    seen: dict[tuple[float, ...], int] = {}
+    ids = [seen.setdefault(tuple(k), len(seen)) for k in key]
+    return n, c, np.array(ids, dtype=np.intp)
 
 
 def _range_lines(edges: np.ndarray, chords: np.ndarray, inset: float) -> np.ndarray:
@@ -104,18 +105,20 @@ def _critical_angles(edges: np.ndarray, fov: float, cyclic: bool) -> np.ndarray:
 
 
 def _crossings(edges: np.ndarray, mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (inf where none) of each probe ray's crossings with every edge, sorted."""
+    """Every crossing of a probe ray with an edge as (ray, edge), by ray, then by distance."""
     ux, uy = np.cos(mid)[:, None], np.sin(mid)[:, None]
     px, py = edges[:, 0], edges[:, 1]
     dx, dy = edges[:, 2] - px, edges[:, 3] - py
     den = ux * dy - uy * dx
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (px * dy - py * dx) / den
         lam = (px * uy - py * ux) / den
-    ok = (np.abs(den) > 1e-15) & (t > 1e-9) & (lam >= 0.0) & (lam <= 1.0)
-    t = np.where(ok, t, np.inf)
-    order = np.argsort(t, axis=1)
-    return np.take_along_axis(t, order, axis=1), order
+        ray, edge = np.nonzero((lam >= 0.0) & (lam <= 1.0))  # the ray's line meets the edge
+        den = den[ray, edge]
+        t = (px * dy - py * dx)[edge] / den
+    ok = (np.abs(den) > 1e-15) & (t > 1e-9)
+    ray, edge, t = ray[ok], edge[ok], t[ok]
+    order = np.lexsort((t, ray))
+    return ray[order], edge[order]
 
 
 def _cells(
@@ -138,8 +141,9 @@ def _cells(
     stop = hi[k1] + np.where(k1 < k0, 2.0 * np.pi, 0.0)
     ua = np.column_stack([np.cos(start), np.sin(start)])
     ub = np.column_stack([np.cos(stop), np.sin(stop)])
-    f_a = c[far] / np.einsum("ij,ij->i", n[far], ua)
-    f_b = c[far] / np.einsum("ij,ij->i", n[far], ub)
+    nf, cf = n[far], c[far]
+    f_a = cf / np.einsum("ij,ij->i", nf, ua)
+    f_b = cf / np.einsum("ij,ij->i", nf, ub)
     apex = near < 0
     nn, cn = n[np.maximum(near, 0)], c[np.maximum(near, 0)]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -152,45 +156,68 @@ def _cells(
         [
             np.column_stack([ua[:, 1], -ua[:, 0]]),
             np.column_stack([-ub[:, 1], ub[:, 0]]),
-            n[far],
+            nf,
             -nn,
         ],
         axis=1,
     )
-    offsets = np.column_stack([np.zeros(len(runs)), np.zeros(len(runs)), c[far], -cn])
+    zero = np.zeros(len(runs))
+    offsets = np.column_stack([zero, zero, cf, -cn])
     span = np.sin(stop - start)
     area = 0.5 * span * (f_a * f_b - n_a * n_b)
     right_ray = (k1 + 1) % n_wedges if cyclic else k1 + 1
+    kinds = ["opening" if r else "triangle" for r in is_range[far].tolist()]
+    lefts = zip(k0.tolist(), n_a.tolist(), f_a.tolist(), strict=True)
+    rights = zip(right_ray.tolist(), n_b.tolist(), f_b.tolist(), strict=True)
+    sector = (list(verts[:, :3]), list(normals[:, :3]), list(offsets[:, :3]))  # 3 lines
+    corner = (list(verts), list(normals), list(offsets))  # 4 lines, behind a corner
+    angles = zip(start.tolist(), stop.tolist(), strict=True)
+    rows = zip(angles, apex.tolist(), kinds, lefts, rights, area.tolist(), strict=True)
     out = []
-    for i, (a, b, ap) in enumerate(zip(start.tolist(), stop.tolist(), apex.tolist(), strict=True)):
-        m = 3 if ap else 4
-        out.append(
-            Cell(
-                start=a,
-                stop=b,
-                kind="opening" if is_range[far[i]] else "triangle",
-                vertices=verts[i, :m],
-                normals=normals[i, :m],
-                offsets=offsets[i, :m],
-                apex=ap,
-                left=(int(k0[i]), float(n_a[i]), float(f_a[i])),
-                right=(int(right_ray[i]), float(n_b[i]), float(f_b[i])),
-                area=float(area[i]),
-            )
-        )
+    for i, ((a, b), ap, kind, left, right, size) in enumerate(rows):
+        v, nv, cv = sector if ap else corner
+        out.append(Cell(a, b, kind, v[i], nv[i], cv[i], ap, left, right, size))
     return out
 
 
-def _pieces(t: np.ndarray, order: np.ndarray) -> list[list[tuple[int, int]]]:
-    """Per wedge, the (near edge or -1, far edge) of each interval inside the safe area."""
-    out = []
-    counts = np.isfinite(t).sum(axis=1).tolist()
-    for m, row_e in zip(counts, order.tolist(), strict=True):
-        e = row_e[:m]
-        if m % 2:
-            e = [-1, *e]
-        out.append([(e[i], e[i + 1]) for i in range(0, len(e), 2)])
-    return out
+def _pieces(
+    ray: np.ndarray, edge: np.ndarray, n_wedges: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(wedge, near edge or -1, far edge) of each interval inside the safe area, by wedge and
+    distance: along a probe ray the crossings alternate between leaving and entering the safe
+    area, and with an odd number of them the sensor is inside."""
+    count = np.bincount(ray, minlength=n_wedges)
+    rank = np.arange(len(ray)) - (np.cumsum(count) - count)[ray]
+    is_far = (rank + count[ray]) % 2 == 1
+    near = np.where(rank > 0, np.concatenate(([-1], edge[:-1])), -1)  # the crossing before
+    return ray[is_far], near[is_far], edge[is_far]
+
+
+def _runs(
+    wedge: np.ndarray, near: np.ndarray, far: np.ndarray, line_id: np.ndarray
+) -> list[list[int]]:
+    """Runs of neighbouring wedges whose pieces have the same near and far lines, as [first
+    wedge, last wedge, near edge, far edge] (the edges of the run's first wedge)."""
+    n_ids = int(line_id.max()) + 1 if len(line_id) else 1
+    key = np.where(near < 0, 0, line_id[near] + 1) * n_ids + line_id[far]
+    runs: list[list[int]] = []
+    open_runs: dict[int, int] = {}  # the runs through the previous wedge, by their lines
+    now: dict[int, int] = {}
+    current = -2
+    for k, e_near, e_far, lines in zip(
+        wedge.tolist(), near.tolist(), far.tolist(), key.tolist(), strict=True
+    ):
+        if k != current:
+            open_runs = now if k == current + 1 else {}
+            now, current = {}, k
+        run = open_runs.get(lines)
+        if run is None:
+            run = len(runs)
+            runs.append([k, k, e_near, e_far])
+        else:
+            runs[run][1] = k
+        now[lines] = run
+    return runs
 
 
 def partition(
@@ -212,24 +239,7 @@ def partition(
         lo, hi = np.append(lo, crit[-1]), np.append(hi, crit[0] + 2.0 * np.pi)
     n_wedges = len(lo)
     mid = 0.5 * (lo + hi)
-    t, order = _crossings(edges, mid)
-    pieces = _pieces(t, order)
-
-    ids = line_id.tolist()
-    runs: list[list[int]] = []  # [first wedge, last wedge, near edge, far edge]
-    open_runs: dict[tuple[int, int], int] = {}
-    for k, wedge in enumerate(pieces):
-        now: dict[tuple[int, int], int] = {}
-        for near, far in wedge:
-            key = (-1 if near < 0 else ids[near], ids[far])
-            if key in open_runs:
-                run = open_runs[key]
-                runs[run][1] = k
-            else:
-                run = len(runs)
-                runs.append([k, k, near, far])
-            now[key] = run
-        open_runs = now
+    runs = _runs(*_pieces(*_crossings(edges, mid), n_wedges), line_id)
     if cyclic and n_wedges > 1:
         runs = _merge_wrap(runs, line_id, lo, hi, n_wedges)
 
@@ -271,9 +281,14 @@ Side = tuple[int, float, float]
 def sides_meet(left: Side, right: Side, other_left: Side, other_right: Side) -> bool:
     """True if two pieces, given by their (ray, near, far) sides, share a ray segment."""
     for x, y in ((right, other_left), (other_right, left)):
-        if x[0] == y[0] and min(x[2], y[2]) - max(x[1], y[1]) > _LENGTH_EPS:
+        if x[0] == y[0] and _overlap(x[1], x[2], y[1], y[2]) > _LENGTH_EPS:
             return True
     return False
+
+
+def _overlap(a0: float, a1: float, b0: float, b1: float) -> float:
+    """min(a1, b1) - max(a0, b0): the overlap of two segments of a ray (< 0: none)."""
+    return (b1 if b1 < a1 else a1) - (b0 if b0 > a0 else a0)  # as min() and max() pick
 
 
 def shares_edge(a: Cell, b: Cell) -> bool:
@@ -283,15 +298,15 @@ def shares_edge(a: Cell, b: Cell) -> bool:
 
 def neighbours(cells: Sequence[Cell]) -> tuple[tuple[int, ...], ...]:
     """Cells that share a ray segment of positive length."""
-    by_left: dict[int, list[int]] = {}
+    by_left: dict[int, list[tuple[int, float, float]]] = {}
     for j, cell in enumerate(cells):
-        by_left.setdefault(cell.left[0], []).append(j)
+        ray, b0, b1 = cell.left
+        by_left.setdefault(ray, []).append((j, b0, b1))
     nb: list[set[int]] = [set() for _ in cells]
     for i, cell in enumerate(cells):
         ray, a0, a1 = cell.right
-        for j in by_left.get(ray, []):
-            b0, b1 = cells[j].left[1], cells[j].left[2]
-            if j != i and min(a1, b1) - max(a0, b0) > _LENGTH_EPS:
+        for j, b0, b1 in by_left.get(ray, ()):
+            if j != i and _overlap(a0, a1, b0, b1) > _LENGTH_EPS:
                 nb[i].add(j)
                 nb[j].add(i)
     return tuple(tuple(sorted(s)) for s in nb)

@@ -5,6 +5,7 @@ line simplification -> safety margin -> partition into sub-regions -> feasibilit
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from functools import cached_property
 
@@ -41,6 +42,12 @@ def _to_world(points: np.ndarray, sensor: np.ndarray, rot: np.ndarray) -> np.nda
     return points @ rot.T + sensor
 
 
+def _cut(a: np.ndarray, sizes: list[int]) -> list[np.ndarray]:
+    """``a`` cut into consecutive views of ``sizes`` rows."""
+    stops = list(itertools.accumulate(sizes))
+    return [a[stop - size : stop] for size, stop in zip(sizes, stops, strict=True)]
+
+
 def _sub_regions(
     cells: Sequence[Cell],
     nb: Sequence[tuple[int, ...]],
@@ -48,47 +55,39 @@ def _sub_regions(
     sensor: np.ndarray,
     rot: np.ndarray,
 ) -> tuple[SubRegion, ...]:
-    """World-frame sub-regions: A x + B y <= C with the normals rotated and offsets shifted."""
+    """World-frame sub-regions: A x + B y <= C with the normals rotated and offsets shifted.
+
+    Vertices that repeat the one before (a sector's apex at a corner) are left out."""
     if not cells:
         return ()
     verts = np.concatenate([c.vertices for c in cells])
-    keep = np.concatenate(
-        [
-            np.hypot(*(c.vertices - c.vertices[np.arange(-1, len(c.vertices) - 1)]).T) > 1e-9
-            for c in cells
-        ]
-    )
-    world = _to_world(verts, sensor, rot)
+    sizes = [len(c.vertices) for c in cells]
+    previous = np.arange(-1, len(verts) - 1)
+    first = np.cumsum(sizes) - sizes
+    previous[first] = first + np.array(sizes) - 1  # each polygon's last vertex
+    keep = np.hypot(*(verts - verts[previous]).T) > 1e-9
+    world = _to_world(verts, sensor, rot)[keep]
     normals = np.concatenate([c.normals for c in cells]) @ rot.T
     offsets = np.concatenate([c.offsets for c in cells]) + normals @ sensor
-    for fresh in (normals, offsets):  # the sub-regions' A, B, C are read-only views of these
+    for fresh in (world, normals, offsets):  # the sub-regions' arrays are read-only views
         fresh.flags.writeable = False
-    v_split = np.cumsum([len(c.vertices) for c in cells])[:-1]
-    n_split = np.cumsum([len(c.offsets) for c in cells])[:-1]
-    out = []
-    for i, (cell, v, k, n, c) in enumerate(
-        zip(
-            cells,
-            np.split(world, v_split),
-            np.split(keep, v_split),
-            np.split(normals, n_split),
-            np.split(offsets, n_split),
-            strict=True,
+    kept = np.add.reduceat(keep, first).tolist()
+    lines = [len(c.offsets) for c in cells]
+    return tuple(
+        SubRegion(
+            index=i,
+            kind="opening" if cell.kind == "opening" else "triangle",
+            vertices=v,
+            A=n[:, 0],
+            B=n[:, 1],
+            C=c,
+            neighbours=nb[i],
+            feasible=bool(feasible[i]),
         )
-    ):
-        out.append(
-            SubRegion(
-                index=i,
-                kind="opening" if cell.kind == "opening" else "triangle",
-                vertices=readonly(v[k]),
-                A=n[:, 0],
-                B=n[:, 1],
-                C=c,
-                neighbours=nb[i],
-                feasible=bool(feasible[i]),
-            )
+        for i, (cell, v, n, c) in enumerate(
+            zip(cells, _cut(world, kept), _cut(normals, lines), _cut(offsets, lines), strict=True)
         )
-    return tuple(out)
+    )
 
 
 def _contains_angle(cell: Cell, angle: float) -> bool:
@@ -156,7 +155,8 @@ def _feasible(cells: Sequence[Cell], openings: list[int], radius: float) -> list
 class _BrakingTurns:
     """The tightest turns of the braking family (``feasibility``), made when first needed, and
     which of their points lie in which runs of cells (within ``reach_tol``), per side. Only
-    the points where a turn still bounds the others (``feasibility.bounding``) are kept."""
+    the points where a turn still bounds the others (``feasibility.bounding``) are kept. The
+    verdict for a run is kept too: openings behind one sub-region share its run."""
 
     def __init__(
         self, cells: Sequence[Cell], settings: RegionSettings, speed: float, accel: float,
@@ -165,6 +165,8 @@ class _BrakingTurns:
         self._cells, self._settings = cells, settings
         self._speed, self._accel, self._length = speed, accel, length
         self._inside: dict[tuple[float, tuple[int, ...]], np.ndarray] = {}
+        self._mirrored: dict[float, np.ndarray] = {}
+        self._reached: dict[tuple[int, ...], bool] = {}
 
     @cached_property
     def _turns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -181,20 +183,31 @@ class _BrakingTurns:
         n = int(keep.sum(axis=1).max())
         return points[:, :n], keep[:, :n], theta[:, :n]
 
+    def _points(self, side: float) -> np.ndarray:
+        """The turns' points on one side (1: left, -1: right, the mirror images)."""
+        if side not in self._mirrored:
+            self._mirrored[side] = self._turns[0] * np.array([1.0, side])
+        return self._mirrored[side]
+
     def _in_run(self, side: float, run: tuple[int, ...]) -> np.ndarray:
         if (side, run) not in self._inside:
             c = self._cells[run[-1]]
-            points = self._turns[0] * np.array([1.0, side])
-            inside = np.all(points @ c.normals.T <= c.offsets + self._settings.reach_tol, axis=2)
+            within = self._points(side) @ c.normals.T <= c.offsets + self._settings.reach_tol
+            inside = within.all(axis=2)
             if len(run) > 1:
                 inside |= self._in_run(side, run[:-1])
             self._inside[side, run] = inside
         return self._inside[side, run]
 
-    def reach(self, run: Sequence[int], span: tuple[float, float]) -> bool:
-        side = 1.0 if span[0] > 0.0 else -1.0
-        _, keep, theta = self._turns
-        return turns_reach(theta, keep, self._in_run(side, tuple(run)), span)
+    def reach(self, run: tuple[int, ...]) -> bool:
+        """Whether one of the turns may reach the last cell of ``run`` through the run."""
+        if run not in self._reached:
+            target = self._cells[run[-1]]
+            span = (target.start, target.stop)
+            side = 1.0 if span[0] > 0.0 else -1.0
+            _, keep, theta = self._turns
+            self._reached[run] = turns_reach(theta, keep, self._in_run(side, run), span)
+        return self._reached[run]
 
 
 def _reachable_through(
@@ -216,17 +229,31 @@ def _reachable_through(
         path = paths.get(i)
         if c.kind != "opening" or not feasible[i] or path is None:
             continue
-        run = list(path)
-        while run and not all(cells[k].apex for k in run):
-            run.pop()
-        if len(run) < 2:
+        run = tuple(itertools.takewhile(lambda k: cells[k].apex, path))
+        if len(run) < 2 or cells[run[-1]].start <= 0.0 <= cells[run[-1]].stop:
             continue
-        target = cells[run[-1]]
-        span = (target.start, target.stop)
-        if span[0] <= 0.0 <= span[1]:
-            continue
-        out[i] = turns.reach(run, span)
+        out[i] = turns.reach(run)
     return out
+
+
+def _scores(cells: Sequence[Cell], goal_dir: np.ndarray) -> list[float]:
+    """Per cell, the ``direction_score`` of its bisector (``Cell.bisector``) towards the goal."""
+    mid = 0.5 * (np.array([c.start for c in cells]) + np.array([c.stop for c in cells]))
+    return [direction_score(b, goal_dir) for b in np.column_stack([np.cos(mid), np.sin(mid)])]
+
+
+def _far_widths(cells: Sequence[Cell]) -> list[float]:
+    """Per cell, the length of its far side (``Cell.far_chain``, two or more vertices)."""
+    if not cells:
+        return []
+    chains = [c.far_chain for c in cells]
+    points = np.concatenate(chains)
+    first = np.cumsum([len(c) for c in chains]) - [len(c) for c in chains]
+    lengths = np.hypot(*np.diff(points, axis=0).T)
+    inside = np.ones(len(lengths), dtype=bool)
+    inside[first[1:] - 1] = False  # from one cell's chain to the next
+    starts = first - np.arange(len(chains))  # the chains' first segments, with those left out
+    return np.add.reduceat(lengths[inside], starts).tolist()
 
 
 def _world_rings(
@@ -237,7 +264,10 @@ def _world_rings(
     if visible.is_empty:
         return ()
     rings = shapely.get_rings(shapely.get_parts(visible))
-    return tuple(readonly(_to_world(shapely.get_coordinates(r), sensor, rot)) for r in rings)
+    coords, ring = shapely.get_coordinates(rings, return_index=True)
+    world = _to_world(coords, sensor, rot)
+    world.flags.writeable = False  # the rings are read-only views of it
+    return tuple(_cut(world, np.bincount(ring, minlength=len(rings)).tolist()))
 
 
 def process(
@@ -294,8 +324,8 @@ def process(
         nb,
         openings,
         feasible,
-        scores=[direction_score(c.bisector, goal_dir) for c in cells],
-        widths=[float(np.hypot(*np.diff(c.far_chain, axis=0).T).sum()) for c in cells],
+        scores=_scores(cells, goal_dir),
+        widths=_far_widths(cells),
         min_width=settings.min_opening_width,
         max_sequences=int(settings.max_sequences),
     )

@@ -29,6 +29,8 @@ The returns are turned into a conservative boundary of the seen free space, in t
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,13 +55,25 @@ class Boundary:
     chords: np.ndarray
 
 
+def _shifted(a: np.ndarray, k: int) -> np.ndarray:
+    """``a`` shifted cyclically along its first axis, element i + k first (``np.roll(a, -k)``)."""
+    k = k % len(a) if len(a) else 0
+    return np.concatenate((a[k:], a[:k]))
+
+
+def _split(a: np.ndarray, cuts: list[int]) -> list[np.ndarray]:
+    """Views of ``a`` between the row indices ``cuts`` (``np.split``)."""
+    bounds = [0, *cuts, len(a)]
+    return [a[i:j] for i, j in itertools.pairwise(bounds)]
+
+
 def _polar(angle: np.ndarray, depth: np.ndarray) -> np.ndarray:
     return np.column_stack([depth * np.cos(angle), depth * np.sin(angle)])
 
 
 def _run_labels(depth: np.ndarray, hit: np.ndarray, cyclic: bool, thr: np.ndarray) -> np.ndarray:
     """Label maximal runs of rays: no-hit runs, and hit runs without a jump inside."""
-    nxt = np.roll(np.arange(len(depth)), -1)
+    nxt = _shifted(np.arange(len(depth)), 1)
     brk = (hit != hit[nxt]) | (hit & (np.abs(depth - depth[nxt]) > thr))
     if not cyclic:
         brk[-1] = True
@@ -73,7 +87,7 @@ def _remove_peeks(depth: np.ndarray, cyclic: bool) -> np.ndarray:
     """A single ray farther than both neighbours adds only a zero-width spike: cut it back."""
     if len(depth) < 3:
         return depth
-    prev, nxt = np.roll(depth, 1), np.roll(depth, -1)
+    prev, nxt = _shifted(depth, -1), _shifted(depth, 1)
     peak = (depth > prev) & (depth > nxt)
     if not cyclic:
         peak[[0, -1]] = False
@@ -91,7 +105,7 @@ def _staircase(
     """Between runs, and between returns of a run that differ by more than ``steep`` ray
     spacings, add a point on the farther ray a ray spacing nearer than the nearer return."""
     n = len(depth)
-    nxt = np.roll(np.arange(n), -1)
+    nxt = _shifted(np.arange(n), 1)
     nearer_is_next = depth[nxt] < depth
     q_angle = np.where(nearer_is_next, angle, angle[nxt])
     if cyclic:
@@ -113,9 +127,9 @@ def _staircase(
 
 def _chord_angles(a0: float, a1: float, step: float) -> np.ndarray:
     """End angles a0, a1 and grid angles k step in between, no piece under 0.3 step."""
-    grid = np.arange(np.ceil(a0 / step), np.floor(a1 / step) + 1) * step
-    grid = grid[(grid - a0 >= 0.3 * step) & (a1 - grid >= 0.3 * step)]
-    return np.concatenate([[a0], grid, [a1]])
+    a0, a1 = float(a0), float(a1)
+    grid = (k * step for k in range(math.ceil(a0 / step), math.floor(a1 / step) + 1))
+    return np.array([a0, *(g for g in grid if g - a0 >= 0.3 * step and a1 - g >= 0.3 * step), a1])
 
 
 def _blocks(labels: np.ndarray) -> list[tuple[int, int]]:
@@ -137,35 +151,72 @@ def _simplify_runs(points: list[np.ndarray], tol: float) -> list[np.ndarray]:
             shapely.linestrings(coords, indices=index), tol, preserve_topology=False
         )
         xy, which = shapely.get_coordinates(simple, return_index=True)
-        for k, part in enumerate(np.split(xy, np.flatnonzero(np.diff(which)) + 1)):
+        for k, part in enumerate(_split(xy, (np.flatnonzero(np.diff(which)) + 1).tolist())):
             out[multi[k]] = part
     return out
 
 
-def _pushed_out(angles: np.ndarray, radius: float, offset: float, closed: bool) -> np.ndarray:
-    """Ring vertices for the chords between ``angles`` at ``radius``, moved out by ``offset``.
+def _chord_lines(
+    first: np.ndarray, second: np.ndarray, radius: float, offset: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Unit normals (nx, ny), offsets c and half angles of the chords from the angles ``first``
+    to ``second`` at ``radius``, each line moved out along its bisector by ``offset``."""
+    half = 0.5 * (second - first)
+    mid = first + half
+    return np.cos(mid), np.sin(mid), radius * np.cos(half) + offset, half
 
-    Each chord line moves out along its bisector; vertices are where neighbouring lines meet
-    (and, for an open arc, where the end lines meet the end rays). Eroding by ``offset`` then
-    brings the chords back exactly.
-    """
-    if len(angles) < 2:
-        return _polar(angles, np.full(1, radius + offset))
-    half = 0.5 * np.diff(angles)
-    mid = angles[:-1] + half
-    nx, ny = np.cos(mid), np.sin(mid)
-    c = radius * np.cos(half) + offset
-    if closed:
-        nx, ny, c = np.append(nx, nx[0]), np.append(ny, ny[0]), np.append(c, c[0])
-    det = nx[:-1] * ny[1:] - ny[:-1] * nx[1:]
-    joints = (
-        np.column_stack([c[:-1] * ny[1:] - c[1:] * ny[:-1], nx[:-1] * c[1:] - nx[1:] * c[:-1]])
-        / det[:, None]
+
+def _joints(
+    nx: np.ndarray, ny: np.ndarray, c: np.ndarray, i: np.ndarray, j: np.ndarray
+) -> np.ndarray:
+    """Where the lines ``i`` meet the lines ``j`` (n . p = c)."""
+    det = nx[i] * ny[j] - ny[i] * nx[j]
+    return (
+        np.column_stack([c[i] * ny[j] - c[j] * ny[i], nx[i] * c[j] - nx[j] * c[i]]) / det[:, None]
     )
-    if closed:
-        return np.roll(joints, 1, axis=0)
-    ends = _polar(angles[[0, -1]], c[[0, -1]] / np.cos(half[[0, -1]]))
-    return np.vstack([ends[:1], joints, ends[1:]])
+
+
+def _pushed_out_ring(angles: np.ndarray, radius: float, offset: float) -> np.ndarray:
+    """Ring vertices for the closed chain of chords between ``angles`` (the last one a full turn
+    after the first) at ``radius``, moved out by ``offset``: where neighbouring lines meet.
+    Eroding by ``offset`` then brings the chords back exactly."""
+    nx, ny, c, _ = _chord_lines(angles[:-1], angles[1:], radius, offset)
+    i = np.arange(len(c))
+    return _shifted(_joints(nx, ny, c, i, (i + 1) % len(c)), -1)
+
+
+def _pushed_out_arcs(grids: list[np.ndarray], radius: float, offset: float) -> list[np.ndarray]:
+    """Ring vertices for each open arc of chords between the angles of ``grids`` (two or more
+    each) at ``radius``, moved out by ``offset``: where neighbouring lines meet and where the end
+    lines meet the end rays. Eroding by ``offset`` then brings the chords back exactly."""
+    if not grids:
+        return []
+    sizes = np.array([len(g) for g in grids])
+    angles = np.concatenate(grids)
+    first, last = np.cumsum(sizes) - sizes, np.cumsum(sizes) - 1  # each arc's end angles
+    chord = np.delete(np.arange(len(angles) - 1), last[:-1])  # each chord's first angle
+    nx, ny, c, half = _chord_lines(angles[chord], angles[chord + 1], radius, offset)
+    first_chord, last_chord = first - np.arange(len(grids)), last - np.arange(1, len(grids) + 1)
+    joint = np.delete(np.arange(len(chord) - 1), last_chord[:-1])  # each joint's first chord
+    out = np.empty((len(angles), 2))
+    out[first] = _polar(angles[first], c[first_chord] / np.cos(half[first_chord]))
+    out[last] = _polar(angles[last], c[last_chord] / np.cos(half[last_chord]))
+    inner = np.ones(len(angles), dtype=bool)
+    inner[first], inner[last] = False, False
+    out[inner] = _joints(nx, ny, c, joint, joint + 1)
+    return _split(out, first[1:].tolist())
+
+
+def _chords(grids: list[np.ndarray], radius: float) -> np.ndarray:
+    """(n, 2, 2) chords at ``radius`` between neighbouring angles of each grid, none shorter
+    than 1e-9."""
+    if not grids:
+        return np.empty((0, 2, 2))
+    arc = _polar(np.concatenate(grids), np.full(1, radius))
+    chords = np.stack([arc[:-1], arc[1:]], axis=1)
+    between = np.cumsum([len(g) for g in grids[:-1]], dtype=int) - 1  # one grid's end to the next
+    chords = np.delete(chords, between, axis=0)
+    return chords[np.hypot(*(chords[:, 1] - chords[:, 0]).T) > 1e-9]
 
 
 def free_boundary(
@@ -189,41 +240,41 @@ def free_boundary(
     hit = depth < range_max
     thr = np.maximum(
         settings.jump_threshold,
-        settings.jump_factor * np.minimum(depth, np.roll(depth, -1)) * np.sin(resolution),
+        settings.jump_factor * np.minimum(depth, _shifted(depth, 1)) * np.sin(resolution),
     )
     labels = _run_labels(depth, hit, cyclic, thr)
     a, d, lab = _staircase(offsets, depth, labels, cyclic, resolution, settings.steep_factor)
     is_hit = d < range_max
     if cyclic and len(lab) > 1:
-        change = np.flatnonzero((lab != np.roll(lab, 1)) | (is_hit != np.roll(is_hit, 1)))
+        change = np.flatnonzero((lab != _shifted(lab, -1)) | (is_hit != _shifted(is_hit, -1)))
         if len(change):
             shift = change[0]
             a = np.concatenate([a[shift:], a[:shift] + 2.0 * np.pi])
-            d, lab, is_hit = (np.roll(v, -shift) for v in (d, lab, is_hit))
+            d, lab, is_hit = (_shifted(v, shift) for v in (d, lab, is_hit))
     step = np.deg2rad(settings.max_chord_deg)
     reach = range_max * (1.0 - np.tan(0.5 * resolution))  # pulled in like the returns
     if cyclic and len(d) and not is_hit.any():
         grid = _chord_angles(a[0], a[0] + 2.0 * np.pi, step)
         arc = _polar(grid[:-1], np.full(1, reach))
-        ring = _pushed_out(grid, reach, range_offset, closed=True)
-        return Boundary(ring, (), np.stack([arc, np.roll(arc, -1, axis=0)], axis=1))
+        ring = _pushed_out_ring(grid, reach, range_offset)
+        return Boundary(ring, (), np.stack([arc, _shifted(arc, 1)], axis=1))
     block_key = lab * 2 + is_hit
+    points = _polar(a, d)
     pieces: list[np.ndarray] = []
     run_index: list[int] = []
-    chords: list[np.ndarray] = []
+    arc_index: list[int] = []
     for start, stop in _blocks(block_key):
         if is_hit[start]:
             run_index.append(len(pieces))
-            pieces.append(_polar(a[start:stop], d[start:stop]))
+            pieces.append(points[start:stop])
         else:
-            grid = _chord_angles(a[start], a[stop - 1], step)
-            arc = _polar(grid, np.full(1, reach))
-            chords.append(np.stack([arc[:-1], arc[1:]], axis=1))
-            pieces.append(_pushed_out(grid, reach, range_offset, closed=False))
+            arc_index.append(len(pieces))
+            pieces.append(_chord_angles(a[start], a[stop - 1], step))  # for now, the arc's angles
+    grids = [pieces[i] for i in arc_index]
     simple = _simplify_runs([pieces[i] for i in run_index], settings.simplify_tol)
-    for i, line in zip(run_index, simple, strict=True):
+    arcs = _pushed_out_arcs(grids, reach, range_offset)
+    for i, line in zip(run_index + arc_index, simple + arcs, strict=True):
         pieces[i] = line
     ring = np.concatenate(pieces) if pieces else np.empty((0, 2))
-    all_chords = np.concatenate(chords) if chords else np.empty((0, 2, 2))
-    all_chords = all_chords[np.hypot(*(all_chords[:, 1] - all_chords[:, 0]).T) > 1e-9]
+    all_chords = _chords(grids, reach)
     return Boundary(ring, tuple(pieces[i] for i in run_index), all_chords)
