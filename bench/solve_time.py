@@ -249,6 +249,9 @@ def settings_from(args: argparse.Namespace) -> PlannerSettings:
         mode=args.mode,
         degree=args.degree,
         intervals=args.intervals,
+        coarse_speed=args.coarse_speed,
+        coarse_intervals=args.coarse_intervals,
+        coarse_degree=args.coarse_degree,
         max_total_nodes=args.max_total_nodes,
         warm_start=not args.cold,
         warm_start_duals=not args.no_duals,
@@ -267,6 +270,14 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--degree", type=int, default=d.degree)
     parser.add_argument("--intervals", type=int, default=d.intervals)
+    parser.add_argument(
+        "--coarse-speed",
+        type=float,
+        default=d.coarse_speed,
+        help="initial speed from which the coarse mesh is used [m/s]",
+    )
+    parser.add_argument("--coarse-intervals", type=int, default=d.coarse_intervals)
+    parser.add_argument("--coarse-degree", type=int, default=d.coarse_degree)
     parser.add_argument("--max-total-nodes", type=int, default=d.max_total_nodes)
     parser.add_argument("--mode", choices=("variable", "constant"), default="variable")
     parser.add_argument("--cold", action="store_true", help="no warm start")

@@ -116,7 +116,8 @@ class Planner:
         self._memory_age = 0.0
 
     def warm_up(self, phase_counts: Sequence[int] | None = None) -> int:
-        """Build the warm and cold solvers of these phase counts (default 1..max_phases) now.
+        """Build the warm and cold solvers of these phase counts (default 1..max_phases), on
+        both meshes, now.
 
         A build takes 0.1-1 s, more with more phases; a step that needs a new one pays for it.
 
@@ -124,9 +125,11 @@ class Planner:
         """
         s = self.settings
         phase_counts = phase_counts or range(1, s.max_phases + 1)
+        meshes = dict.fromkeys(((s.intervals, s.degree), (s.coarse_intervals, s.coarse_degree)))
         keys = [
-            self._key(OCPShape(n, s.intervals, self._degree(n), s.max_lines), warm)
+            self._key(OCPShape(n, iv, self._degree(n, iv, dg), s.max_lines), warm)
             for n in phase_counts
+            for iv, dg in meshes
             for warm in (False, True)
         ]
         for key in keys:
@@ -247,17 +250,25 @@ class Planner:
                 out.append(self._finish(step, label, p[1], result))
         return tuple(out)
 
-    def _shape(self, sequence: Sequence[HalfPlaneRegion]) -> OCPShape:
+    def _shape(self, sequence: Sequence[HalfPlaneRegion], U0: float) -> OCPShape:
         s = self.settings
         most = max(len(rows_of(r)) for r in sequence)
         n_lines = s.max_lines if most <= s.max_lines else 4 * math.ceil(most / 4)
-        return OCPShape(len(sequence), s.intervals, self._degree(len(sequence)), n_lines)
+        intervals, degree = self._mesh(U0)
+        n = len(sequence)
+        return OCPShape(n, intervals, self._degree(n, intervals, degree), n_lines)
 
-    def _degree(self, n_phases: int) -> int:
-        """LGR points per interval: ``degree``, fewer when max_total_nodes must be shared."""
+    def _mesh(self, U0: float) -> tuple[int, int]:
+        """Intervals and LGR points per interval of a step starting at U0 (``coarse_speed``)."""
         s = self.settings
-        share = s.max_total_nodes // (n_phases * s.intervals)
-        return min(s.degree, max(MIN_DEGREE, share))
+        if s.coarse_speed <= U0:
+            return s.coarse_intervals, s.coarse_degree
+        return s.intervals, s.degree
+
+    def _degree(self, n_phases: int, intervals: int, degree: int) -> int:
+        """LGR points per interval: ``degree``, fewer when max_total_nodes must be shared."""
+        share = self.settings.max_total_nodes // (n_phases * intervals)
+        return min(degree, max(MIN_DEGREE, share))
 
     def _key(self, shape: OCPShape, warm: bool) -> SolverKey:
         s = self.settings
@@ -278,7 +289,7 @@ class Planner:
         self, step: _Step, sequence: Sequence[HalfPlaneRegion], cold: bool
     ) -> tuple[SolveJob, _Prepared]:
         s = self.settings
-        shape = self._shape(sequence)
+        shape = self._shape(sequence, float(step.xi0[3]))
         ocp = self.cache.ocp(shape, self.symbolic)
         rows = local_padded_rows(sequence, step.origin, shape.n_lines)
         guess = (

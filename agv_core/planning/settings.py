@@ -86,7 +86,10 @@ def default_warm_options() -> dict[str, object]:
     }
 
 
-INTEGER_FIELDS = ("intervals", "degree", "max_lines", "samples", "max_total_nodes", "max_phases")
+INTEGER_FIELDS = (
+    "intervals", "degree", "coarse_intervals", "coarse_degree", "max_lines", "samples",
+    "max_total_nodes", "max_phases",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -106,10 +109,14 @@ class PlannerSettings:
     - ``U_floor``: plans start at and keep at least this speed. The 3-DoF model is singular at
       standstill (slip angles atan((V + L_f r)/U)): a truck braked to a stop could not plan
       again. Stopping is the braking fallback's job.
-    - ``intervals`` x ``degree``: the hp mesh of every phase (1 x n is pure pseudospectral);
-      with many phases the degree drops so that phases x intervals x degree stays within
-      ``max_total_nodes`` (at least 3 points per interval). A sequence longer than
-      ``max_phases`` is cut to its first ``max_phases`` sub-regions.
+    - ``intervals`` x ``degree``: the hp mesh of every phase (1 x n is pure pseudospectral) of
+      a step that starts below ``coarse_speed``; ``coarse_intervals`` x ``coarse_degree`` at
+      and above it. At speed the lift-off bound keeps the path's curvature small (a_y / U^2),
+      and the coarser mesh follows it with half the variables: IPOPT gets through twice the
+      iterations within the cap (docs/planner.md, fourth round). Set ``coarse_speed`` above
+      U_max for one mesh. With many phases the degree drops so that phases x intervals x
+      degree stays within ``max_total_nodes`` (at least 3 points per interval). A sequence
+      longer than ``max_phases`` is cut to its first ``max_phases`` sub-regions.
     - ``max_lines``: half-planes per sub-region after padding (a sub-region with more lines
       selects a solver with a larger padded count).
     - ``t_exec``: execution horizon. ``solve_time_cap``: IPOPT ``max_wall_time`` per OCP started
@@ -135,6 +142,9 @@ class PlannerSettings:
     U_floor: float = 1.0
     intervals: int = 3
     degree: int = 5
+    coarse_speed: float = 18.0
+    coarse_intervals: int = 2
+    coarse_degree: int = 4
     max_total_nodes: int = 40
     max_phases: int = 6
     max_lines: int = 8
@@ -168,8 +178,10 @@ class PlannerSettings:
             if value != int(value) or value < 1:
                 raise ValueError(f"PlannerSettings.{name} must be an integer >= 1, got {value!r}")
             object.__setattr__(self, name, int(value))
-        if self.degree < 2:
-            raise ValueError(f"PlannerSettings.degree must be >= 2, got {self.degree}")
+        for name in ("degree", "coarse_degree"):
+            if getattr(self, name) < 2:
+                raise ValueError(f"PlannerSettings.{name} must be >= 2, got {getattr(self, name)}")
+        require_non_negative(self, "coarse_speed")
 
 
 def horizon_floor(U0: float, a_x_min_at_U0: float, settings: PlannerSettings) -> float:

@@ -157,8 +157,30 @@ def test_settings_refuse_bad_values_naming_the_field():
         Weights(w_t=-1.0)
     with pytest.raises(ValueError, match="max_phases"):
         PlannerSettings(max_phases=2.5)
+    with pytest.raises(ValueError, match="coarse_degree"):
+        PlannerSettings(coarse_degree=1)
+    with pytest.raises(ValueError, match="coarse_speed"):
+        PlannerSettings(coarse_speed=-1.0)
     # A scenario file's 6.0 is the integer 6 (TOML numbers may arrive as floats).
     assert PlannerSettings(max_phases=6.0).max_phases == 6
+
+
+def test_steps_at_speed_use_the_coarse_mesh_and_slower_ones_the_fine_one(cache):
+    s = TEST_SETTINGS
+    fine, coarse = (s.intervals, s.degree), (s.coarse_intervals, s.coarse_degree)
+    assert coarse != fine and s.coarse_intervals * s.coarse_degree < s.intervals * s.degree
+
+    def mesh(settings, U0):
+        plan = Planner(settings, cache=cache).plan(
+            PlanningState.first(0.0, 0.0, NORTH, U0), [[corridor_north()]], GOAL
+        )
+        assert plan.best is not None and plan.best.success
+        shape = plan.best.solution.shape
+        return shape.intervals, shape.degree
+
+    assert mesh(s, s.coarse_speed) == coarse
+    assert mesh(s, s.coarse_speed - 2.0) == fine
+    assert mesh(replace(s, coarse_speed=40.0), 25.0) == fine
 
 
 def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache):
