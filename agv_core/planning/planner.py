@@ -35,7 +35,7 @@ from agv_core.planning.halfplanes import (
     rows_of,
     union_test,
 )
-from agv_core.planning.ocp import MultiPhaseOCP, OCPBounds, OCPParameters, OCPShape
+from agv_core.planning.ocp import IU, MultiPhaseOCP, OCPBounds, OCPParameters, OCPShape
 from agv_core.planning.plan import Candidate, Goal, Plan, PlanningState
 from agv_core.planning.settings import PlannerSettings, horizon_floor, ipopt_dict
 from agv_core.planning.solution import CollocatedSolution, commands_from, exact_commands, sample
@@ -289,7 +289,7 @@ class Planner:
         self, step: _Step, sequence: Sequence[HalfPlaneRegion], cold: bool
     ) -> tuple[SolveJob, _Prepared]:
         s = self.settings
-        shape = self._shape(sequence, float(step.xi0[3]))
+        shape = self._shape(sequence, float(step.xi0[IU]))
         ocp = self.cache.ocp(shape, self.symbolic)
         rows = local_padded_rows(sequence, step.origin, shape.n_lines)
         guess = (
