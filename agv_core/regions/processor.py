@@ -25,7 +25,7 @@ from agv_core.regions.partition import Cell, partition
 from agv_core.regions.sequences import direction_score, rank_sequences, shortest_paths
 from agv_core.regions.settings import RegionSettings
 from agv_core.regions.simplify import free_boundary
-from agv_core.regions.types import SafeRegion, SubRegion, readonly
+from agv_core.regions.types import SafeRegion, SubRegion, readonly, row_views
 from agv_core.sensing.lidar import Scan
 
 __all__ = ["process"]
@@ -40,12 +40,6 @@ def _rotation(heading: float) -> np.ndarray:
 
 def _to_world(points: np.ndarray, sensor: np.ndarray, rot: np.ndarray) -> np.ndarray:
     return points @ rot.T + sensor
-
-
-def _cut(a: np.ndarray, sizes: list[int]) -> list[np.ndarray]:
-    """``a`` cut into consecutive views of ``sizes`` rows."""
-    stops = list(itertools.accumulate(sizes))
-    return [a[stop - size : stop] for size, stop in zip(sizes, stops, strict=True)]
 
 
 def _sub_regions(
@@ -85,7 +79,13 @@ def _sub_regions(
             feasible=bool(feasible[i]),
         )
         for i, (cell, v, n, c) in enumerate(
-            zip(cells, _cut(world, kept), _cut(normals, lines), _cut(offsets, lines), strict=True)
+            zip(
+                cells,
+                row_views(world, kept),
+                row_views(normals, lines),
+                row_views(offsets, lines),
+                strict=True,
+            )
         )
     )
 
@@ -267,7 +267,7 @@ def _world_rings(
     coords, ring = shapely.get_coordinates(rings, return_index=True)
     world = _to_world(coords, sensor, rot)
     world.flags.writeable = False  # the rings are read-only views of it
-    return tuple(_cut(world, np.bincount(ring, minlength=len(rings)).tolist()))
+    return tuple(row_views(world, np.bincount(ring, minlength=len(rings)).tolist()))
 
 
 def process(

@@ -29,7 +29,6 @@ The returns are turned into a conservative boundary of the seen free space, in t
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -37,6 +36,7 @@ import numpy as np
 import shapely
 
 from agv_core.regions.settings import RegionSettings
+from agv_core.regions.types import row_views
 
 __all__ = ["Boundary", "free_boundary"]
 
@@ -55,25 +55,13 @@ class Boundary:
     chords: np.ndarray
 
 
-def _shifted(a: np.ndarray, k: int) -> np.ndarray:
-    """``a`` shifted cyclically along its first axis, element i + k first (``np.roll(a, -k)``)."""
-    k = k % len(a) if len(a) else 0
-    return np.concatenate((a[k:], a[:k]))
-
-
-def _split(a: np.ndarray, cuts: list[int]) -> list[np.ndarray]:
-    """Views of ``a`` between the row indices ``cuts`` (``np.split``)."""
-    bounds = [0, *cuts, len(a)]
-    return [a[i:j] for i, j in itertools.pairwise(bounds)]
-
-
 def _polar(angle: np.ndarray, depth: np.ndarray) -> np.ndarray:
     return np.column_stack([depth * np.cos(angle), depth * np.sin(angle)])
 
 
 def _run_labels(depth: np.ndarray, hit: np.ndarray, cyclic: bool, thr: np.ndarray) -> np.ndarray:
     """Label maximal runs of rays: no-hit runs, and hit runs without a jump inside."""
-    nxt = _shifted(np.arange(len(depth)), 1)
+    nxt = np.roll(np.arange(len(depth)), -1)
     brk = (hit != hit[nxt]) | (hit & (np.abs(depth - depth[nxt]) > thr))
     if not cyclic:
         brk[-1] = True
@@ -87,7 +75,7 @@ def _remove_peeks(depth: np.ndarray, cyclic: bool) -> np.ndarray:
     """A single ray farther than both neighbours adds only a zero-width spike: cut it back."""
     if len(depth) < 3:
         return depth
-    prev, nxt = _shifted(depth, -1), _shifted(depth, 1)
+    prev, nxt = np.roll(depth, 1), np.roll(depth, -1)
     peak = (depth > prev) & (depth > nxt)
     if not cyclic:
         peak[[0, -1]] = False
@@ -105,7 +93,7 @@ def _staircase(
     """Between runs, and between returns of a run that differ by more than ``steep`` ray
     spacings, add a point on the farther ray a ray spacing nearer than the nearer return."""
     n = len(depth)
-    nxt = _shifted(np.arange(n), 1)
+    nxt = np.roll(np.arange(n), -1)
     nearer_is_next = depth[nxt] < depth
     q_angle = np.where(nearer_is_next, angle, angle[nxt])
     if cyclic:
@@ -151,7 +139,7 @@ def _simplify_runs(points: list[np.ndarray], tol: float) -> list[np.ndarray]:
             shapely.linestrings(coords, indices=index), tol, preserve_topology=False
         )
         xy, which = shapely.get_coordinates(simple, return_index=True)
-        for k, part in enumerate(_split(xy, (np.flatnonzero(np.diff(which)) + 1).tolist())):
+        for k, part in enumerate(row_views(xy, np.bincount(which).tolist())):
             out[multi[k]] = part
     return out
 
@@ -182,7 +170,7 @@ def _pushed_out_ring(angles: np.ndarray, radius: float, offset: float) -> np.nda
     Eroding by ``offset`` then brings the chords back exactly."""
     nx, ny, c, _ = _chord_lines(angles[:-1], angles[1:], radius, offset)
     i = np.arange(len(c))
-    return _shifted(_joints(nx, ny, c, i, (i + 1) % len(c)), -1)
+    return np.roll(_joints(nx, ny, c, i, (i + 1) % len(c)), 1, axis=0)
 
 
 def _pushed_out_arcs(grids: list[np.ndarray], radius: float, offset: float) -> list[np.ndarray]:
@@ -204,7 +192,7 @@ def _pushed_out_arcs(grids: list[np.ndarray], radius: float, offset: float) -> l
     inner = np.ones(len(angles), dtype=bool)
     inner[first], inner[last] = False, False
     out[inner] = _joints(nx, ny, c, joint, joint + 1)
-    return _split(out, first[1:].tolist())
+    return row_views(out, sizes.tolist())
 
 
 def _chords(grids: list[np.ndarray], radius: float) -> np.ndarray:
@@ -240,24 +228,24 @@ def free_boundary(
     hit = depth < range_max
     thr = np.maximum(
         settings.jump_threshold,
-        settings.jump_factor * np.minimum(depth, _shifted(depth, 1)) * np.sin(resolution),
+        settings.jump_factor * np.minimum(depth, np.roll(depth, -1)) * np.sin(resolution),
     )
     labels = _run_labels(depth, hit, cyclic, thr)
     a, d, lab = _staircase(offsets, depth, labels, cyclic, resolution, settings.steep_factor)
     is_hit = d < range_max
     if cyclic and len(lab) > 1:
-        change = np.flatnonzero((lab != _shifted(lab, -1)) | (is_hit != _shifted(is_hit, -1)))
+        change = np.flatnonzero((lab != np.roll(lab, 1)) | (is_hit != np.roll(is_hit, 1)))
         if len(change):
             shift = change[0]
             a = np.concatenate([a[shift:], a[:shift] + 2.0 * np.pi])
-            d, lab, is_hit = (_shifted(v, shift) for v in (d, lab, is_hit))
+            d, lab, is_hit = (np.roll(v, -shift) for v in (d, lab, is_hit))
     step = np.deg2rad(settings.max_chord_deg)
     reach = range_max * (1.0 - np.tan(0.5 * resolution))  # pulled in like the returns
     if cyclic and len(d) and not is_hit.any():
         grid = _chord_angles(a[0], a[0] + 2.0 * np.pi, step)
         arc = _polar(grid[:-1], np.full(1, reach))
         ring = _pushed_out_ring(grid, reach, range_offset)
-        return Boundary(ring, (), np.stack([arc, _shifted(arc, 1)], axis=1))
+        return Boundary(ring, (), np.stack([arc, np.roll(arc, -1, axis=0)], axis=1))
     block_key = lab * 2 + is_hit
     points = _polar(a, d)
     pieces: list[np.ndarray] = []

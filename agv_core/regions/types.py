@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
-__all__ = ["RegionSequence", "SafeRegion", "SubRegion", "readonly"]
+__all__ = ["RegionSequence", "SafeRegion", "SubRegion", "readonly", "row_views"]
 
 Kind = Literal["triangle", "opening"]
 
@@ -17,6 +19,13 @@ def readonly(a: np.ndarray, dtype: type = float) -> np.ndarray:
     out = np.array(a, dtype=dtype, copy=True)
     out.flags.writeable = False
     return out
+
+
+def row_views(a: np.ndarray, sizes: Sequence[int]) -> list[np.ndarray]:
+    """``a`` cut into consecutive views of ``sizes`` rows (``np.split`` by sizes, without its
+    per-call overhead, which counted where many small parts are cut per scan)."""
+    stops = list(itertools.accumulate(sizes))
+    return [a[stop - size : stop] for size, stop in zip(sizes, stops, strict=True)]
 
 
 @dataclass(frozen=True)
