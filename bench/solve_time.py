@@ -268,8 +268,15 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--json", type=Path)
     parser.add_argument("--steps", type=int, default=120)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--degree", type=int, default=d.degree)
-    parser.add_argument("--intervals", type=int, default=d.intervals)
+    parser.add_argument(
+        "--degree", type=int, default=d.degree, help="LGR points per interval below --coarse-speed"
+    )
+    parser.add_argument(
+        "--intervals",
+        type=int,
+        default=d.intervals,
+        help="hp intervals per phase below --coarse-speed",
+    )
     parser.add_argument(
         "--coarse-speed",
         type=float,
