@@ -2,7 +2,7 @@
 
 Obstacles are boxes, circles, regular polygons, L and U shapes (concave), placed anywhere within
 110 m (so some cross the range) and allowed to overlap, with every convex corner 90 deg or
-blunter and none within 3 m of the sensor (10 m for the coverage test). Expectations are
+blunter and none within 3 m of the sensor. Expectations are
 computed here with shapely, from the obstacles themselves, independently of the processor.
 
 "Seen by the LIDAR" means that the segment from the sensor crosses no obstacle the scan saw: an
@@ -16,16 +16,7 @@ Stated tolerances:
   and a corner between two rays that saw nothing may reach half a ray spacing into the range;
   the processor's allowances for what hides between two rays hold for corners of 90 deg or
   blunter;
-- coverage: the share of the area in range, in view (dense shapely ray casting, 0.05 deg) and
-  at least the margin from all obstacles that the sub-regions cover, for the default 0.5 deg
-  LIDAR and fields with no obstacle within 10 m of the truck, when that area exceeds 100 m^2
-  (a truck boxed in closely has nothing to cover). It is at least 80 % in 40 fixed random
-  fields of 10-20 obstacles (median at least 90 %), and at least 75 % in any random field. The
-  margin kept from shadow edges (an occluded obstacle may lie just behind one, and the margin
-  test above needs it) costs the most, and in a field cut into narrow slivers of view it can
-  take more than a fifth: eroding the exact visible area by the margin alone leaves less than
-  80 % there. In about 3000 random fields the worst share was 0.79 and fewer than 1 in 500
-  fell below 0.8; the first percentile was 0.81-0.87 depending on the field of view.
+- coverage: tests/regions/test_coverage.py.
 """
 
 import numpy as np
@@ -38,7 +29,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 from agv_core.regions import RegionSettings, SafeRegion, process
 from agv_core.regions.margin import fov_wedge
 from agv_core.sensing import LidarParams, Scan, scan
-from tests.regions.fields import random_field, visible_area
+from tests.regions.fields import random_field
 
 MARGIN_TOL = 0.05
 GEOMETRY_TOL = 1e-6
@@ -139,23 +130,6 @@ def check_in_range_seen_and_clear(region: SafeRegion, s: Scan, obstacles: list) 
                 assert poly.distance(part) >= region.margin - MARGIN_TOL
 
 
-def check_coverage(
-    region: SafeRegion, s: Scan, obstacles: list, pose: tuple, fraction: float
-) -> float:
-    """Covered share of the area in range, in view and clear of all obstacles by the margin."""
-    view = visible_area(pose, obstacles, s.params.range, np.deg2rad(s.params.fov_deg))
-    if obstacles:
-        view = view.difference(shapely.union_all(obstacles).buffer(region.margin, quad_segs=16))
-    if view.area < 100.0:
-        return 1.0
-    covered = shapely.union_all(
-        [Polygon(sub.vertices) for sub in region.sub_regions], grid_size=1e-6
-    )
-    ratio = shapely.intersection(covered, view, grid_size=1e-6).area / view.area
-    assert ratio >= fraction
-    return ratio
-
-
 def check_sequences(region: SafeRegion) -> None:
     assert len(region.sequences) <= RegionSettings().max_sequences
     scores = [q.score for q in region.sequences]
@@ -185,30 +159,6 @@ def test_sub_regions_are_exact_convex_and_disjoint(scene: tuple) -> None:
 def test_sub_regions_are_in_range_seen_and_clear_of_obstacles(scene: tuple) -> None:
     _, obstacles, s, region = scene
     check_in_range_seen_and_clear(region, s, obstacles)
-
-
-@settings(max_examples=75, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(scene=scenes(clearance=10.0, resolutions=(0.5,)))
-def test_sub_regions_cover_most_of_the_safe_area(scene: tuple) -> None:
-    pose, obstacles, s, region = scene
-    check_coverage(region, s, obstacles, pose, 0.75)
-
-
-def _bench_like_field(seed: int) -> tuple:
-    rng = np.random.default_rng(seed)
-    pose = (rng.uniform(-1e4, 1e4), rng.uniform(-1e4, 1e4), rng.uniform(-np.pi, np.pi))
-    obstacles = random_field(seed, int(rng.integers(10, 21)), pose, clearance=10.0)
-    s = scan(pose, obstacles)
-    return pose, obstacles, s, process(s)
-
-
-def test_sub_regions_cover_80_percent_of_the_safe_area_in_typical_fields() -> None:
-    """40 random fields of 10-20 obstacles, as in bench/regions.py, with the default LIDAR."""
-    ratios = []
-    for seed in range(40):
-        pose, obstacles, s, region = _bench_like_field(seed)
-        ratios.append(check_coverage(region, s, obstacles, pose, 0.8))
-    assert np.median(ratios) >= 0.9
 
 
 def _turning_disks(pose: tuple, radius: float, scale: float) -> Polygon:
