@@ -21,7 +21,7 @@ from shapely.geometry import Polygon
 from agv_core.regions import SafeRegion, process
 from agv_core.sensing import Scan, scan
 from tests.regions.fields import arc_wall, knowable_area, random_field, to_world, visible_area
-from tests.regions.test_properties import check_in_range_seen_and_clear, scenes
+from tests.regions.test_properties import MARGIN_TOL, check_in_range_seen_and_clear, scenes
 
 POSE = (120.0, -40.0, 0.7)
 
@@ -76,16 +76,17 @@ def test_sub_regions_cover_80_percent_of_the_area_clear_of_the_obstacles_in_typi
 
 
 def _walls(depth: float) -> list:
-    """Five gaps of 8 deg in a ring of walls 20 m ahead, each wall reaching ``depth`` beyond."""
-    width = (180.0 - 5 * 8.0) / 6
-    starts = -90.0 + np.arange(6) * (width + 8.0)
-    return to_world([arc_wall(20.0, 20.0 + depth, a, a + width) for a in starts], POSE)
+    """Six gaps of 8 deg in a ring of walls 15 m ahead, each wall reaching ``depth`` beyond."""
+    width = (180.0 - 6 * 8.0) / 7
+    starts = -90.0 + np.arange(7) * (width + 8.0)
+    return to_world([arc_wall(15.0, 15.0 + depth, a, a + width) for a in starts], POSE)
 
 
 def test_no_processor_keeps_the_margin_and_covers_80_percent_clear_of_the_obstacles() -> None:
     """Walls 2 m deep and walls that run on behind their shadow edges to beyond the range give
-    the same scan, so the same sub-regions. Kept at the margin from the long walls, as the
-    processor's are, sub-regions cover at most 68 % of what is clear of the short ones."""
+    the same scan, so the same sub-regions. Kept at the margin (less its tolerance) from the
+    long walls, as the processor's are, sub-regions cover at most 65 % of what is clear of the
+    short ones by the margin."""
     short, long = _walls(2.0), _walls(100.0)
     s_short, s_long = scan(POSE, short), scan(POSE, long)
     np.testing.assert_array_equal(s_short.ranges, s_long.ranges)
@@ -94,7 +95,7 @@ def test_no_processor_keeps_the_margin_and_covers_80_percent_clear_of_the_obstac
 
     view = _view(s_short, short)
     reference = _clear_of(view, short, region.margin)
-    best = _share(_clear_of(view, long, region.margin), reference)
+    best = _share(_clear_of(view, long, region.margin - MARGIN_TOL), reference)
     assert best < 0.7
     assert _share(_covered(region), reference) <= best + 1e-6
     knowable = knowable_area(POSE, short, s_short.params.range, np.pi, region.margin)
