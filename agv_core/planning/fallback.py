@@ -1,9 +1,11 @@
 """What the vehicle does when no candidate succeeds: the previous plan's rest, or braking.
 
 In order: the rest of the previous plan if it was an OCP solution and stays in the new safe
-region (the next replan may well succeed); else full braking along the previous plan's path if
-that stays in the region (the truck keeps steering where the last good plan steered, e.g.
-through a gap); else full braking with the wheel straightened.
+region (the next replan may well succeed); else braking along the previous plan's path if that
+stays in the region with the rear tires loaded (the truck keeps steering where the last good
+plan steered, e.g. through a gap); else braking with the wheel straightened, as hard as the rear
+tires allow (Eq. 23): in a turn at speed, braking unloads the inner rear tire and full braking
+can lift it off where gentler braking does not.
 """
 
 from __future__ import annotations
@@ -52,9 +54,14 @@ def _braking_controls(
     return np.array([s_f, J_x])
 
 
-def braking_time(state: PlanningState, p: VehicleParams, settings: PlannerSettings) -> float:
-    """Time to stop from U_carry: the jerk-limited ramp to a_x,min, the braking, 1 s to spare."""
-    a_min = abs(float(a_x_min(state.U_carry, p.envelope)))
+def braking_time(
+    state: PlanningState, p: VehicleParams, settings: PlannerSettings, share: float = 1.0
+) -> float:
+    """Time to stop from U_carry braking at ``share`` of a_x,min: the jerk-limited ramp, the
+    braking, 1 s to spare; at most T_p,max (all of it when the share is 0)."""
+    a_min = share * abs(float(a_x_min(state.U_carry, p.envelope)))
+    if a_min <= 0.0:
+        return settings.T_p_max
     return min(settings.T_p_max, state.U_carry / a_min + a_min / p.J_max + 1.0)
 
 
@@ -98,13 +105,18 @@ def braking_trajectory(
     duration: float,
     dt: float = 0.02,
     path: Trajectory | None = None,
+    share: float | None = None,
 ) -> Trajectory:
-    """Full braking along the planning model (Eq. 14), world frame, RK4 at step dt.
+    """Braking at ``share`` of a_x,min along the planning model (Eq. 14), world frame, RK4 at
+    step dt.
 
     Starts from the Eq. (3) state (carried U, a_x, delta_f); U never drops below U_min. With a
     ``path`` (the previous plan's rest) the wheel steers after it by pure pursuit, so the
-    truck brakes along that path; without one, or past its end, the wheel straightens.
+    truck brakes along that path; without one, or past its end, the wheel straightens. The
+    share is 1 (full braking) by default, PATH_BRAKING along a path.
     """
+    if share is None:
+        share = 1.0 if path is None else PATH_BRAKING
     along = None if path is None else (_distance(path), path.x, path.y)
     travelled = 0.0
     xi = np.array(
@@ -119,10 +131,37 @@ def braking_trajectory(
         delta_target = 0.0
         if along is not None and travelled <= along[0][-1]:
             delta_target = _pursuit(xi, along, travelled, p)
-        z = _braking_controls(xi, p, delta_target, 1.0 if along is None else PATH_BRAKING)
+        z = _braking_controls(xi, p, delta_target, share)
         xi = np.asarray(step(xi, z), dtype=float).ravel()
         if xi[3] <= U_STOPPED:
             xi[3], xi[7] = max(xi[3], p.U_min), max(xi[7], 0.0)
         travelled += float(np.hypot(xi[0] - out[0, k], xi[1] - out[1, k]))
         out[:, k + 1] = xi
     return trajectory_from_states(np.linspace(0.0, n * dt, n + 1), out, p)
+
+
+BRAKING_SHARES = (1.0, 0.75, 0.5, 0.25, 0.0)  # of a_x,min, tried in turn by straight_braking
+
+
+def rear_load(trajectory: Trajectory) -> float:
+    """The smallest rear tire load along a trajectory [N] (Eq. 17-18)."""
+    return float(min(trajectory.F_zrl.min(), trajectory.F_zrr.min()))
+
+
+def straight_braking(
+    state: PlanningState, p: VehicleParams, settings: PlannerSettings
+) -> Trajectory:
+    """Braking with the wheel straightened, at the largest of ``BRAKING_SHARES`` of a_x,min
+    that keeps both rear tires at F_z,threshold or more (Eq. 23) on the planning model; if no
+    share does, the one that leaves them the most load (at worst coasting: the next replan
+    brakes harder once the turn has eased)."""
+    best: Trajectory | None = None
+    for share in BRAKING_SHARES:
+        duration = braking_time(state, p, settings, share)
+        trajectory = braking_trajectory(state, p, duration, share=share)
+        if rear_load(trajectory) >= p.F_z_threshold:
+            return trajectory
+        if best is None or rear_load(trajectory) > rear_load(best):
+            best = trajectory
+    assert best is not None
+    return best

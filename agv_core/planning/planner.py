@@ -26,7 +26,9 @@ from agv_core.planning.fallback import (
     PATH_BRAKING,
     braking_time,
     braking_trajectory,
+    rear_load,
     reusable_rest,
+    straight_braking,
 )
 from agv_core.planning.halfplanes import (
     HalfPlaneRegion,
@@ -375,17 +377,17 @@ class Planner:
                     candidates, None, rest, commands_from(rest, s.t_exec), True,
                     "no candidate succeeded: reusing the rest of the previous plan",
                 )  # fmt: skip
-        duration = braking_time(step.state, self.vehicle, s)
         if previous is not None and previous.trajectory.T_p > step.elapsed:
             path = previous.trajectory.after(step.elapsed)
-            along = braking_trajectory(step.state, self.vehicle, duration / PATH_BRAKING, path=path)
-            loaded = min(along.F_zrl.min(), along.F_zrr.min()) >= self.vehicle.F_z_threshold
+            duration = braking_time(step.state, self.vehicle, s, PATH_BRAKING)
+            along = braking_trajectory(step.state, self.vehicle, duration, path=path)
+            loaded = rear_load(along) >= self.vehicle.F_z_threshold
             if loaded and bool(np.all(safe(along.x, along.y))):
                 return Plan(
                     candidates, None, along, commands_from(along, s.t_exec), True,
                     "no candidate succeeded: braking along the previous plan's path",
                 )  # fmt: skip
-        braking = braking_trajectory(step.state, self.vehicle, duration)
+        braking = straight_braking(step.state, self.vehicle, s)
         return Plan(
             candidates, None, braking, commands_from(braking, s.t_exec), True,
             "no candidate succeeded and the previous plan leaves the safe region: braking",

@@ -1,0 +1,52 @@
+"""The braking fallback keeps the rear tires loaded (paper Eq. 23) when it can."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from agv_core.planning import PlannerSettings, PlanningState
+from agv_core.planning.fallback import braking_trajectory, rear_load, straight_braking
+from agv_core.vehicle.envelope import a_x_min
+from agv_core.vehicle.params import VehicleParams
+from agv_core.vehicle.planning_model import rhs
+
+P = VehicleParams()
+SETTINGS = PlannerSettings()
+
+
+def _steady_turn(U: float, delta_f: float) -> tuple[PlanningState, float]:
+    """The planning model (Eq. 14) held at speed U and wheel angle delta_f until it settles;
+    the state and its lateral acceleration U r."""
+    xi0 = np.array([0.0, 0.0, 0.0, U, 0.0, 0.0, delta_f, 0.0])
+    end = solve_ivp(lambda t, xi: rhs(xi, np.zeros(2), P), (0.0, 15.0), xi0, rtol=1e-8).y[:, -1]
+    state = PlanningState.first(0.0, 0.0, float(end[2]), U, float(end[4]), float(end[5]), delta_f)
+    return state, U * float(end[5])
+
+
+def _inner_rear_load(a_y: float, braking: float) -> float:
+    """Eq. (17)-(21) at steady acceleration: F_zr0 / 2 - K_zx b / 2 - K_zyr |a_y|."""
+    return P.F_zr0 / 2 - P.K_zx * braking / 2 - P.K_zyr * abs(a_y)
+
+
+def test_braking_in_a_turn_at_speed_eases_off_so_the_inner_rear_tire_stays_loaded():
+    state, a_y = _steady_turn(23.0, 0.03)
+    full = abs(float(a_x_min(23.0, P.envelope)))
+    # A turn the rear tires carry when coasting, but not under full braking (Eq. 23):
+    assert _inner_rear_load(a_y, 0.0) > P.F_z_threshold > _inner_rear_load(a_y, full)
+    hard = braking_trajectory(state, P, 6.0, share=1.0)
+    assert rear_load(hard) < P.F_z_threshold
+    plan = straight_braking(state, P, SETTINGS)
+    assert rear_load(plan) >= P.F_z_threshold
+    assert plan.U[-1] < state.U - 5.0  # it still brakes
+    assert plan.a_x.min() > -full + 0.5  # but not fully
+
+
+def test_braking_from_a_straight_line_is_full_braking():
+    state = PlanningState.first(0.0, 0.0, 0.0, 23.0)
+    full = float(a_x_min(23.0, P.envelope))
+    # Eq. (17)-(21): full braking alone leaves the rear tires well loaded.
+    assert _inner_rear_load(0.0, -full) > P.F_z_threshold
+    plan = straight_braking(state, P, SETTINGS)
+    assert rear_load(plan) >= P.F_z_threshold
+    assert plan.a_x.min() == pytest.approx(full, abs=0.1)
+    assert plan.U[-1] < 1.0
