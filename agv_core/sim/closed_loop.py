@@ -69,6 +69,23 @@ def _nowhere(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.zeros(np.shape(np.atleast_1d(x)), dtype=bool)
 
 
+def with_slower(region: SafeRegion, slower: SafeRegion, cap: int) -> SafeRegion:
+    """``region`` (the scan partitioned at the current speed) with, after its own sequences and
+    up to ``cap`` in all, those of ``slower`` (the same scan at a lower speed) that it lacks and
+    that point better towards the goal than its best one; their openings count as feasible."""
+    sequences = list(region.sequences)
+    bar = max((q.score for q in sequences), default=-math.inf)
+    for q in slower.sequences:
+        new = all(q.indices != s.indices for s in sequences)
+        if len(sequences) < cap and q.score > bar and new:
+            sequences.append(q)
+    ends = {q.opening for q in sequences}
+    subs = tuple(
+        replace(sub, feasible=sub.feasible or sub.index in ends) for sub in region.sub_regions
+    )
+    return replace(region, sub_regions=subs, sequences=tuple(sequences))
+
+
 def shared_cache(vehicle: VehicleParams) -> SolverCache:
     """One solver cache per vehicle for the whole process: a new run builds no solver again."""
     if vehicle not in _CACHES:
@@ -218,18 +235,22 @@ class Simulation:
     def _partition(self, sensed: Scan, U: float) -> SafeRegion:
         """The safe region with the openings feasible at speed U (paper section 2).
 
-        The variable-speed planner can slow down, so when no opening is feasible at the current
-        speed it also looks at the openings feasible at lower speeds (the OCP's lift-off and
+        The variable-speed planner can slow down, so while fewer than ``max_sequences``
+        sequences lead to openings feasible at U, it is also offered sequences to the other
+        gaps that are feasible at lower speeds, ranked after them (the OCP's lift-off and
         envelope constraints then decide whether braking into one of them works).
         """
         goal = (self.goal.x, self.goal.y)
         previous = self.planner.previous
         accel = 0.0 if previous is None or self.mode == "constant" else previous.carry_over()[1]
-        speeds = (U,) if self.mode == "constant" else (U, *(U * f for f in SLOWER_SPEEDS))
-        for speed in speeds:
-            region = process(sensed, self.region_settings, goal=goal, speed=speed, accel=accel)
-            if region.sequences:
-                return region
+        region = process(sensed, self.region_settings, goal=goal, speed=U, accel=accel)
+        if self.mode == "constant":
+            return region
+        for f in SLOWER_SPEEDS:
+            if len(region.sequences) >= self.region_settings.max_sequences:
+                break
+            slower = process(sensed, self.region_settings, goal=goal, speed=U * f, accel=accel)
+            region = with_slower(region, slower, self.region_settings.max_sequences)
         return region
 
     def _plan(self, state: PlantState, region: SafeRegion) -> Plan:

@@ -6,11 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agv_core.regions import RegionSettings
-from agv_core.sim.closed_loop import Simulation, vehicle_region_settings
+from agv_core.regions import RegionSettings, process
+from agv_core.sensing import scan
+from agv_core.sim.closed_loop import Simulation, vehicle_region_settings, with_slower
 from agv_core.sim.scenario import load
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
+from tests.regions.fields import arc_wall, local_angle, to_world
 
 FIELDS = Path(__file__).resolve().parents[2] / "assets" / "scenarios"
 
@@ -116,3 +118,33 @@ def test_the_processor_gets_the_numbers_of_the_truck_it_plans_for() -> None:
     assert s.F_zr0 != RegionSettings().F_zr0  # heavier: more rear load
     fine = np.linspace(0.0, v.U_max, 5000)
     assert s.brake_decel == pytest.approx(float(np.max(-a_x_min(fine, v.envelope))), abs=1e-3)
+
+
+def test_the_variable_speed_planner_is_also_offered_the_openings_it_must_slow_down_for():
+    pose = (-240.0, 75.0, 0.4)
+    # gaps 30 m ahead: straight ahead (-10..10 deg) and 60..80 deg to the left, which at
+    # 20 m/s lies inside the 80.5 m turning circle and at 5 m/s does not
+    walls = [arc_wall(30, 32, -100, -10), arc_wall(30, 32, 10, 60), arc_wall(30, 32, 80, 100)]
+    s = scan(pose, to_world(walls, pose))
+
+    def angle(region, q) -> float:
+        return local_angle(region.sub_regions[q.opening].centroid, pose)
+
+    def offered(goal_deg: float, cap: int = 3):
+        a = pose[2] + np.deg2rad(goal_deg)
+        goal = (pose[0] + 200.0 * np.cos(a), pose[1] + 200.0 * np.sin(a))
+        fast, slow = process(s, goal=goal, speed=20.0), process(s, goal=goal, speed=5.0)
+        assert [abs(angle(fast, q)) < 12.0 for q in fast.sequences] == [True]
+        left = [q for q in slow.sequences if 58.0 < angle(slow, q) < 82.0]
+        assert left and not fast.sub_regions[left[0].opening].feasible
+        return fast, left[0], with_slower(fast, slow, cap)
+
+    # The goal to the left: the gap the truck must slow down for is offered after its own.
+    fast, left, region = offered(70.0)
+    assert region.sequences == (*fast.sequences, left)
+    assert region.sub_regions[left.opening].feasible
+    assert offered(70.0, cap=1)[2].sequences == fast.sequences
+    # The goal straight ahead: the slower gap points worse and is not worth a solve.
+    fast, left, region = offered(0.0)
+    assert region.sequences == fast.sequences
+    assert not region.sub_regions[left.opening].feasible
