@@ -155,13 +155,11 @@ def straight_braking(
     that keeps both rear tires at F_z,threshold or more (Eq. 23) on the planning model; if no
     share does, the one that leaves them the most load (at worst coasting: the next replan
     brakes harder once the turn has eased)."""
-    best: Trajectory | None = None
+    tried = []
     for share in BRAKING_SHARES:
         duration = braking_time(state, p, settings, share)
         trajectory = braking_trajectory(state, p, duration, share=share)
         if rear_load(trajectory) >= p.F_z_threshold:
             return trajectory
-        if best is None or rear_load(trajectory) > rear_load(best):
-            best = trajectory
-    assert best is not None
-    return best
+        tried.append(trajectory)
+    return max(tried, key=rear_load)  # the first of the most loaded

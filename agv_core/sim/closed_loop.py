@@ -71,13 +71,13 @@ def _nowhere(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def with_slower(region: SafeRegion, slower: SafeRegion, cap: int) -> SafeRegion:
     """``region`` (the scan partitioned at the current speed) with, after its own sequences and
-    up to ``cap`` in all, those of ``slower`` (the same scan at a lower speed) that it lacks and
-    that point better towards the goal than its best one; their openings count as feasible."""
+    up to ``cap`` in all, those of ``slower`` (the same scan at a lower speed) that point better
+    towards the goal than its best one (so none it has already: a sequence's score is its
+    opening's direction); their openings count as feasible."""
     sequences = list(region.sequences)
     bar = max((q.score for q in sequences), default=-math.inf)
     for q in slower.sequences:
-        new = all(q.indices != s.indices for s in sequences)
-        if len(sequences) < cap and q.score > bar and new:
+        if len(sequences) < cap and q.score > bar:
             sequences.append(q)
     ends = {q.opening for q in sequences}
     subs = tuple(
@@ -236,9 +236,10 @@ class Simulation:
         """The safe region with the openings feasible at speed U (paper section 2).
 
         The variable-speed planner can slow down, so while fewer than ``max_sequences``
-        sequences lead to openings feasible at U, it is also offered sequences to the other
-        gaps that are feasible at lower speeds, ranked after them (the OCP's lift-off and
-        envelope constraints then decide whether braking into one of them works).
+        sequences lead to openings feasible at U, it is also offered those feasible at 0.75,
+        0.5 and 0.3 U that point better towards the goal (``with_slower``), ranked after them
+        (the OCP's lift-off and envelope constraints then decide whether braking into one of
+        them works).
         """
         goal = (self.goal.x, self.goal.y)
         previous = self.planner.previous
