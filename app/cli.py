@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from agv_core.planning.budget import BUDGETS
+
 
 def _demo(_args: argparse.Namespace) -> int:
     from agv_core.vehicle.plant_validation import validate
@@ -24,6 +26,8 @@ def _simulate(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"agv simulate: {exc}", file=sys.stderr)
         return 2
+    if args.budget is not None:
+        scenario = scenario.with_planner(budget=args.budget)
     modes = ["variable", "constant"] if args.mode == "both" else [args.mode]
     try:
         summaries = simulate(scenario, modes, args.out)
@@ -43,7 +47,7 @@ def _serve(args: argparse.Namespace) -> int:
     from app.server import serve
 
     try:
-        serve(args.scenario, args.host, args.port, args.mode)
+        serve(args.scenario, args.host, args.port, args.mode, args.budget)
     except ScenarioError as exc:
         print(f"agv serve: {exc}", file=sys.stderr)
         return 2
@@ -75,6 +79,17 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     fields.set_defaults(run=_bench_fields)
 
 
+def add_budget_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--budget",
+        choices=BUDGETS,
+        default=None,
+        help="what caps the solves: 'work' counts IPOPT iterations (the same result on any "
+        "machine), 'wall' counts wall-clock seconds (real-time effects; results depend on the "
+        "machine's load). Default: the scenario's [planner] budget, else work",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="agv",
@@ -102,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="variable speed (the paper), constant speed (the baseline) or both",
     )
     sim.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
+    add_budget_argument(sim)
     sim.set_defaults(run=_simulate)
     srv = sub.add_parser(
         "serve",
@@ -123,6 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="variable",
         help="variable speed (the paper) or constant speed (the baseline)",
     )
+    add_budget_argument(srv)
     srv.set_defaults(run=_serve)
     _add_bench(sub)
     return parser

@@ -209,6 +209,12 @@ def _clamped_log(value: float, w: WeightSlider) -> float:
     return float(min(max(round(math.log10(value), 1), w.low), w.high))
 
 
+BUDGET_NOTES = {
+    "work": "**budget** work: solves capped by IPOPT iterations, the same run on any machine",
+    "wall": "**budget** wall: solves capped by wall-clock time, the run depends on the machine",
+}
+
+
 def readout(view: View) -> str:
     s = view.state
     lines = [
@@ -224,6 +230,7 @@ def readout(view: View) -> str:
             f"**last solve** {plan.step_time_s * 1e3:4.0f} ms, {len(plan.candidates)} "
             f"candidates; {status}"
         )
+    lines.append(BUDGET_NOTES[view.settings.budget])
     state = "playing" if view.playing else "paused"
     if view.lagging:
         state += " - **solving slower than real time**"

@@ -57,8 +57,15 @@ class PlannerApp:
     """Server, runner, scene and panel wired together."""
 
     def __init__(
-        self, scenario: Scenario, mode: str = "variable", host: str = "127.0.0.1", port: int = 8080
+        self,
+        scenario: Scenario,
+        mode: str = "variable",
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        budget: str | None = None,
     ) -> None:
+        self.budget = budget  # the command line's --budget: it overrides every scenario's
+        scenario = self._budgeted(scenario)
         self.server = viser.ViserServer(host=host, port=port)
         self.server.gui.configure_theme(show_share_button=False, control_width="large")
         self.runner = Runner(scenario, mode, on_error=self._notify)
@@ -190,18 +197,28 @@ class PlannerApp:
         scenario = self.runner.scenario
         client.send_file_download(f"{scenario.name}.toml", dumps(scenario).encode("utf-8"))
 
+    def _budgeted(self, scenario: Scenario) -> Scenario:
+        return scenario if self.budget is None else scenario.with_planner(budget=self.budget)
+
     def _load(self, scenario: Scenario) -> None:
+        scenario = self._budgeted(scenario)
         self.selected = None
         self.runner.load(scenario)
         self.panel.show_settings(scenario.planner_settings())
 
 
-def serve(scenario_path: Path | None, host: str, port: int, mode: str) -> None:
+def serve(
+    scenario_path: Path | None, host: str, port: int, mode: str, budget: str | None = None
+) -> None:
     """Start the planner and block until interrupted."""
     scenario = load(scenario_path or DEFAULT_SCENARIO)
-    app = PlannerApp(scenario, mode, host, port)
+    app = PlannerApp(scenario, mode, host, port, budget)
     app.start()
-    print(f"agv serve: {scenario.name} ({mode} speed) at http://{host}:{app.port}", flush=True)
+    kind = app.runner.sim.planner.settings.budget
+    print(
+        f"agv serve: {scenario.name} ({mode} speed, {kind} budget) at http://{host}:{app.port}",
+        flush=True,
+    )
     try:
         while True:
             time.sleep(1.0)

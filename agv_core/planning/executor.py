@@ -1,7 +1,10 @@
 """Running IPOPT solves: in this process, or spread over persistent worker processes.
 
 A ``SolveJob`` is everything one OCP solve needs (solver key and numeric arguments); running it
-never raises. Threads would not help: IPOPT serialises its MUMPS calls behind a global lock
+never raises. Jobs run in order under a step budget (``agv_core.planning.budget``): a job whose
+cap does not fit what is left is skipped. With the work budget the parallel executor keeps
+exactly the results a serial run would keep, so the plan does not depend on the number of
+workers. Threads would not help: IPOPT serialises its MUMPS calls behind a global lock
 (solver-notes.md), so the parallel executor uses processes, each with its own solver cache.
 """
 
@@ -14,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from agv_core.planning.budget import StepBudget, WorkBudget
 from agv_core.planning.solver_cache import SolverCache, SolverKey
 from agv_core.vehicle.params import VehicleParams
 
@@ -75,8 +79,8 @@ class SerialExecutor:
     def __init__(self, cache: SolverCache) -> None:
         self.cache = cache
 
-    def run(self, jobs: list[SolveJob], budget_s: float) -> list[SolveResult]:
-        return _run_within(self.cache, jobs, budget_s)
+    def run(self, jobs: list[SolveJob], budget: StepBudget) -> list[SolveResult]:
+        return _run_within(self.cache, jobs, budget)
 
     def build(self, keys: list[SolverKey]) -> int:
         """Build the solvers of ``keys`` now; returns how many were new."""
@@ -89,15 +93,36 @@ class SerialExecutor:
         """Nothing to release."""
 
 
-def _run_within(cache: SolverCache, jobs: list[SolveJob], budget_s: float) -> list:
-    """Run the jobs in order, skipping one whose time cap would overrun the budget."""
-    deadline = time.monotonic() + budget_s
+def _run_within(cache: SolverCache, jobs: list[SolveJob], budget: StepBudget) -> list:
+    """Run the jobs in order, skipping one whose cap does not fit what is left of the budget."""
     out = []
     for job in jobs:
-        if time.monotonic() + job.key.max_wall_time > deadline:
-            out.append(_skipped())
+        if budget.admits(job.key):
+            result = run_job(cache, job)
+            budget.spend(job.key, result.iterations)
+            out.append(result)
         else:
-            out.append(run_job(cache, job))
+            out.append(_skipped())
+    return out
+
+
+def _as_if_serial(
+    jobs: list[SolveJob], results: list[SolveResult], budget: StepBudget
+) -> list[SolveResult]:
+    """The results a serial run under ``budget`` would have kept, the rest skipped.
+
+    Each worker ran its share under its own copy of the work budget, which has at least as much
+    left at every job as the serial run would, so every job the serial run admits was solved.
+    """
+    if not isinstance(budget, WorkBudget):
+        return results
+    out = []
+    for job, result in zip(jobs, results, strict=True):
+        if result.status != SKIPPED and budget.admits(job.key):
+            budget.spend(job.key, result.iterations)
+            out.append(result)
+        else:
+            out.append(_skipped())
     return out
 
 
@@ -130,12 +155,12 @@ class ProcessExecutor:
             self._conns.append(parent)
             self._procs.append(proc)
 
-    def run(self, jobs: list[SolveJob], budget_s: float) -> list[SolveResult]:
+    def run(self, jobs: list[SolveJob], budget: StepBudget) -> list[SolveResult]:
         n = len(self._conns)
         shares = [jobs[i::n] for i in range(n)]
         for conn, share in zip(self._conns, shares, strict=True):
             if share:
-                conn.send(("solve", share, budget_s))
+                conn.send(("solve", share, budget))
         answers = [
             conn.recv() if share else [] for conn, share in zip(self._conns, shares, strict=True)
         ]
@@ -143,7 +168,7 @@ class ProcessExecutor:
         for i, answer in enumerate(answers):
             for k, result in enumerate(answer):
                 results[i + k * n] = result
-        return results
+        return _as_if_serial(jobs, results, budget)
 
     def build(self, keys: list[SolverKey]) -> int:
         """Build the solvers of ``keys`` in every worker; returns how many were new in all."""

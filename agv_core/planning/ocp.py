@@ -51,6 +51,13 @@ class OCPShape:
         """State points of the whole horizon, the initial one included."""
         return self.n_phases * self.n_col + 1
 
+    @property
+    def n_variables(self) -> int:
+        """Decision variables of the NLP: states at the free nodes, controls at the collocation
+        points, phase durations and one slack per free node."""
+        n_free = self.n_nodes - 1
+        return N_STATE * n_free + N_CONTROL * self.n_phases * self.n_col + self.n_phases + n_free
+
 
 @dataclass(frozen=True)
 class OCPParameters:
@@ -141,9 +148,7 @@ class MultiPhaseOCP:
     # ----- layout of the decision vector w = [X(:, 1:), Z, durations, slack] -----
     @property
     def n_w(self) -> int:
-        s = self.shape
-        n_free = s.n_nodes - 1
-        return N_STATE * n_free + N_CONTROL * s.n_phases * s.n_col + s.n_phases + n_free
+        return self.shape.n_variables
 
     def _split(self, w: ca.SX | np.ndarray) -> tuple:
         s = self.shape

@@ -127,8 +127,10 @@ class Commands:
 class Candidate:
     """One OCP: its sub-region sequence, solver outcome and trajectory sampled for drawing.
 
-    ``success``: usable (IPOPT converged, or stopped by its time cap at an iterate that meets
-    every constraint: then ``converged`` is False) with sub-region slack within the tolerance.
+    ``success``: usable (IPOPT converged, or stopped by its cap at an iterate that meets every
+    constraint: then ``converged`` is False) with sub-region slack within the tolerance.
+    ``work_s``: the solver work it took in work seconds (``agv_core.planning.budget``), whatever
+    the budget; ``solve_time_s`` is the wall time.
     ``max_violation``: largest sub-region slack at a node [m]; ``initial_guess``: "shifted"
     (previous solution of this shape, primal and dual warm start), "rephased" (previous solution
     re-cut into the new phases, primal only), "polyline" (cold) or "none" (not solved).
@@ -145,6 +147,7 @@ class Candidate:
     initial_guess: str = "none"
     converged: bool = False
     solution: object | None = field(default=None, repr=False, compare=False)
+    work_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -152,7 +155,8 @@ class Plan:
     """Every candidate of one step, the chosen one and the commands to execute.
 
     ``chosen`` indexes ``candidates``, or is None for a fallback. ``trajectory`` is what the
-    vehicle follows (the chosen candidate's, or the fallback's).
+    vehicle follows (the chosen candidate's, or the fallback's). ``step_time_s`` is the step's
+    wall time, ``step_work_s`` the solver work of all its solves (work seconds).
     """
 
     candidates: tuple[Candidate, ...]
@@ -162,6 +166,7 @@ class Plan:
     is_fallback: bool
     reason: str
     step_time_s: float = 0.0
+    step_work_s: float = 0.0
 
     @property
     def best(self) -> Candidate | None:

@@ -11,10 +11,11 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from agv_core.planning.budget import StepBudget, solve_work, step_budget
 from agv_core.planning.executor import (
     SKIPPED,
     ProcessExecutor,
@@ -47,8 +48,12 @@ from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-TIME_CAP_STATUSES = ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
-FEASIBLE_TOL = 1e-3  # largest constraint violation of a usable time-capped iterate
+CAP_STATUSES = (
+    "Maximum_Iterations_Exceeded",
+    "Maximum_WallTime_Exceeded",
+    "Maximum_CpuTime_Exceeded",
+)
+FEASIBLE_TOL = 1e-3  # largest constraint violation of a usable capped iterate
 MIN_DEGREE = 3  # LGR points per interval when the node budget is spread over many phases
 
 
@@ -57,6 +62,18 @@ def _violation(g: np.ndarray | None, prepared: _Prepared) -> float:
     if g is None or not np.all(np.isfinite(g)):
         return math.inf
     return float(max(np.max(prepared.lbg - g), np.max(g - prepared.ubg), 0.0))
+
+
+def _unposable(label: tuple[int, ...]) -> Candidate:
+    return Candidate(
+        sequence=label,
+        status="Error: sequence not posable",
+        success=False,
+        cost=math.inf,
+        solve_time_s=0.0,
+        iterations=0,
+        trajectory=None,
+    )
 
 
 def choose(candidates: Sequence[Candidate]) -> int | None:
@@ -87,7 +104,7 @@ class _Step:
     phi_g: float
     T_p_min: float
     elapsed: float
-    deadline: float
+    budget: StepBudget = field(compare=False)
 
 
 class Planner:
@@ -164,7 +181,7 @@ class Planner:
         """
         start = self.clock()
         s = self.settings
-        step = self._step(state, goal, start, s.t_exec if elapsed is None else elapsed)
+        step = self._step(state, goal, s.t_exec if elapsed is None else elapsed)
         if self.previous is not None:
             self._memory_age += step.elapsed
         if labels is None:
@@ -182,12 +199,13 @@ class Planner:
             )  # fmt: skip
             self._memory = [c.solution for c in candidates if c.success]
             self._memory_age = 0.0
-        plan = replace(plan, step_time_s=self.clock() - start)
+        work = sum(c.work_s for c in candidates)
+        plan = replace(plan, step_time_s=self.clock() - start, step_work_s=work)
         self.previous = plan
         return plan
 
     # ----- one step -----
-    def _step(self, state: PlanningState, goal: Goal, start: float, elapsed: float) -> _Step:
+    def _step(self, state: PlanningState, goal: Goal, elapsed: float) -> _Step:
         s = self.settings
         origin = (state.x, state.y)
         constant = s.mode == "constant"
@@ -201,7 +219,7 @@ class Planner:
             phi_g=goal.phi_g,
             T_p_min=horizon_floor(U0, float(a_x_min(U0, self.vehicle.envelope)), s),
             elapsed=elapsed,
-            deadline=start + s.step_time_cap,
+            budget=step_budget(s.budget, s.step_time_cap),
         )
 
     def _candidates(
@@ -228,7 +246,7 @@ class Planner:
         out = list(out)
         for i, candidate in zip(retry, again, strict=True):
             if candidate.success or candidate.status != SKIPPED:
-                out[i] = candidate
+                out[i] = replace(candidate, work_s=candidate.work_s + out[i].work_s)
         return tuple(out)
 
     def _solve_all(
@@ -240,12 +258,11 @@ class Planner:
     ) -> tuple[Candidate, ...]:
         prepared = [self._prepared(step, seq, cold) for seq in sequences]
         jobs = [p[0] for p in prepared if p is not None]
-        results = iter(self.executor.run(jobs, step.deadline - self.clock()))
+        results = iter(self.executor.run(jobs, step.budget))
         out = []
         for label, p in zip(labels, prepared, strict=True):
             if p is None:
-                out.append(Candidate(label, "Error: sequence not posable", False, math.inf, 0.0, 0,
-                                     None))  # fmt: skip
+                out.append(_unposable(label))
             else:
                 result = next(results)
                 self.builds += result.built
@@ -276,7 +293,7 @@ class Planner:
         s = self.settings
         options = tuple(ipopt_dict(s, warm).items())
         cap = s.warm_solve_time_cap if warm else s.solve_time_cap
-        return SolverKey(shape, warm, options, cap, self.symbolic)
+        return SolverKey(shape, warm, options, cap, s.budget, self.symbolic)
 
     def _prepared(
         self, step: _Step, sequence: Sequence[HalfPlaneRegion], cold: bool = False
@@ -328,12 +345,20 @@ class Planner:
     def _finish(
         self, step: _Step, label: tuple[int, ...], prepared: _Prepared, result: SolveResult
     ) -> Candidate:
+        s, ocp = self.settings, prepared.ocp
+        work = 0.0 if result.status == SKIPPED else solve_work(ocp.n_w, result.iterations)
         if result.x is None:
             return Candidate(
-                label, result.status, False, math.inf, result.solve_time_s, result.iterations,
-                None, initial_guess=prepared.guess,
-            )  # fmt: skip
-        s, ocp = self.settings, prepared.ocp
+                sequence=label,
+                status=result.status,
+                success=False,
+                cost=math.inf,
+                solve_time_s=result.solve_time_s,
+                iterations=result.iterations,
+                trajectory=None,
+                initial_guess=prepared.guess,
+                work_s=work,
+            )
         nodes = ocp.unpack(result.x, step.xi0)
         solution = CollocatedSolution(
             ocp.shape, ocp.mesh, nodes, step.origin, result.lam_x, result.lam_g
@@ -342,14 +367,23 @@ class Planner:
         cost = result.f if math.isfinite(result.f) else math.inf
         converged = result.status in SUCCESS_STATUSES
         feasible = converged or (
-            result.status in TIME_CAP_STATUSES and _violation(result.g, prepared) <= FEASIBLE_TOL
+            result.status in CAP_STATUSES and _violation(result.g, prepared) <= FEASIBLE_TOL
         )
         success = feasible and max_violation <= s.max_region_violation and math.isfinite(cost)
         return Candidate(
-            label, result.status, success, cost, result.solve_time_s, result.iterations,
-            sample(solution, self.vehicle, s.samples), max_violation, prepared.guess, converged,
-            solution,
-        )  # fmt: skip
+            sequence=label,
+            status=result.status,
+            success=success,
+            cost=cost,
+            solve_time_s=result.solve_time_s,
+            iterations=result.iterations,
+            trajectory=sample(solution, self.vehicle, s.samples),
+            max_violation=max_violation,
+            initial_guess=prepared.guess,
+            converged=converged,
+            solution=solution,
+            work_s=work,
+        )
 
     def _guess(self, ocp: MultiPhaseOCP, step: _Step, rows: np.ndarray) -> Guess:
         s = self.settings

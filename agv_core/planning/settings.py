@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from agv_core.planning.budget import BUDGETS, Budget
 from agv_core.vehicle.checks import (
     require_finite,
     require_non_negative,
@@ -119,10 +120,14 @@ class PlannerSettings:
       longer than ``max_phases`` is cut to its first ``max_phases`` sub-regions.
     - ``max_lines``: half-planes per sub-region after padding (a sub-region with more lines
       selects a solver with a larger padded count).
-    - ``t_exec``: execution horizon. ``solve_time_cap``: IPOPT ``max_wall_time`` per OCP started
-      with cold IPOPT options, ``warm_solve_time_cap`` per warm-started one (these converge in
-      a few iterations);
-      ``step_time_cap``: wall time for all candidates of one step (the 0.5 s budget with margin).
+    - ``t_exec``: execution horizon.
+    - ``budget``: what the caps count. "work" (the default): IPOPT iterations weighed by the
+      NLP's size, in seconds of the reference machine (``agv_core.planning.budget``), so the
+      same input gives the same plan on any machine; "wall": wall-clock seconds, for studying
+      real-time effects. ``solve_time_cap``: the cap of one OCP started with cold IPOPT
+      options, ``warm_solve_time_cap`` of a warm-started one (these converge in a few
+      iterations); ``step_time_cap``: all candidates of one step (the 0.5 s replanning period
+      with margin).
     - ``warm_start``: start from the previous step's solutions; ``warm_start_duals``: for the
       candidate that continues the executed plan, warm-start IPOPT too (``ipopt_warm`` options
       and the previous multipliers);
@@ -149,6 +154,7 @@ class PlannerSettings:
     max_phases: int = 6
     max_lines: int = 8
     t_exec: float = 0.5
+    budget: Budget = "work"
     solve_time_cap: float = 0.2
     warm_solve_time_cap: float = 0.1
     step_time_cap: float = 0.45
@@ -166,6 +172,10 @@ class PlannerSettings:
         if self.mode not in ("variable", "constant"):
             raise ValueError(
                 f"PlannerSettings.mode must be 'variable' or 'constant', got {self.mode!r}"
+            )
+        if self.budget not in BUDGETS:
+            raise ValueError(
+                f"PlannerSettings.budget must be 'work' or 'wall', got {self.budget!r}"
             )
         require_positive(
             self, "U_threshold", "R_lidar", "T_p_min", "range_share", "T_phase_min", "t_exec",

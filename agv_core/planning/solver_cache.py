@@ -1,9 +1,10 @@
 """IPOPT solvers built once per shape and reused: a weight or U_threshold change is a parameter.
 
-The key is (OCPShape, warm or cold options, the IPOPT options, the time cap, the symbolic
-type): nothing that changes between replans. ``builds`` counts solver constructions. ``symbolic``
-is "SX" (the default), "MX" or "MX+expand" (MX graph expanded to SX by nlpsol), kept for the
-tuning measurements in docs/planner.md.
+The key is (OCPShape, warm or cold options, the IPOPT options, the cap and its budget, the
+symbolic type): nothing that changes between replans. A cap in work seconds becomes IPOPT's
+``max_iter`` (``budget.iterations_within``), one in wall seconds its ``max_wall_time``.
+``builds`` counts solver constructions. ``symbolic`` is "SX" (the default), "MX" or "MX+expand"
+(MX graph expanded to SX by nlpsol), kept for the tuning measurements in docs/planner.md.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from agv_core.planning.budget import Budget, iterations_within
 from agv_core.planning.ocp import MultiPhaseOCP, OCPShape
 from agv_core.vehicle.params import VehicleParams
 
@@ -22,8 +24,23 @@ class SolverKey:
     shape: OCPShape
     warm: bool
     ipopt: tuple[tuple[str, object], ...]
-    max_wall_time: float
+    cap_s: float  # the most one solve may take, in seconds of ``budget``
+    budget: Budget = "work"
     symbolic: str = "SX"
+
+    @property
+    def n_variables(self) -> int:
+        return self.shape.n_variables
+
+    def ipopt_options(self) -> dict[str, object]:
+        """The IPOPT options with the cap: ``max_iter`` (work) or ``max_wall_time`` (wall)."""
+        ipopt = dict(self.ipopt)
+        if self.budget == "wall":
+            ipopt["max_wall_time"] = self.cap_s
+        else:
+            most = iterations_within(self.n_variables, self.cap_s)
+            ipopt["max_iter"] = min(int(ipopt.get("max_iter", most)), most)
+        return ipopt
 
 
 class SolverCache:
@@ -54,10 +71,8 @@ class SolverCache:
 
 
 def _build(ocp: MultiPhaseOCP, key: SolverKey) -> ca.Function:
-    ipopt = dict(key.ipopt)
-    ipopt["max_wall_time"] = key.max_wall_time
     options = {
-        "ipopt": ipopt,
+        "ipopt": key.ipopt_options(),
         "print_time": False,
         "expand": key.symbolic != "MX",
         "error_on_fail": False,

@@ -228,7 +228,13 @@ class Simulation:
 
     def summary(self, wall_time: float) -> dict[str, object]:
         return summary(
-            self.trace, self.scenario.name, self.mode, self.outcome, self.time_to_goal, wall_time
+            self.trace,
+            self.scenario.name,
+            self.mode,
+            self.outcome,
+            self.time_to_goal,
+            wall_time,
+            self.planner.settings.budget,
         )
 
     # -- parts ------------------------------------------------------------------------------
@@ -333,6 +339,7 @@ class Simulation:
             ReplanRecord(
                 t=self.t,
                 step_time_s=plan.step_time_s,
+                step_work_s=plan.step_work_s,
                 candidates=len(plan.candidates),
                 succeeded=sum(c.success for c in plan.candidates),
                 chosen=None if best is None else best.sequence,

@@ -21,7 +21,16 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from agv_core.sim.scenario import Goal, Obstacle, Scenario, ScenarioError, Start, dumps, parse
+from agv_core.sim.scenario import (
+    U_THRESHOLD_MARGIN,
+    Goal,
+    Obstacle,
+    Scenario,
+    ScenarioError,
+    Start,
+    dumps,
+    parse,
+)
 
 GENERATOR_VERSION = 1  # raise when the same FieldSpec would draw other fields
 SHAPES = ("box", "circle", "polygon")
@@ -55,7 +64,8 @@ class FieldSpec:
     - ``goal_tolerance``: the goal's reach radius (by default half the default width: a run
       succeeds when the truck comes out through the end of the corridor).
     - ``u_threshold_margin``: the planner's terminal speed bound U_threshold (Eq. 11: the speed
-      at the end of every plan) is the start speed plus this.
+      at the end of every plan) is the start speed plus this (by default the margin every
+      scenario without a U_threshold of its own gets, ``scenario.U_THRESHOLD_MARGIN``).
     - ``time_factor``, ``time_extra``: the time limit is time_factor x corridor_length /
       start_speed + time_extra [s].
     - ``planner_overrides``: more ``[planner]`` settings of the scenario files, as (key, value)
@@ -74,7 +84,7 @@ class FieldSpec:
     shape_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     start_clear: float = 50.0
     goal_clear: float = 40.0
-    u_threshold_margin: float = 1.0
+    u_threshold_margin: float = U_THRESHOLD_MARGIN
     time_factor: float = 2.0
     time_extra: float = 10.0
     goal_tolerance: float = 15.0

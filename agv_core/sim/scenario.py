@@ -17,6 +17,7 @@ from typing import Any
 import tomli_w
 from shapely.geometry import Polygon
 
+from agv_core.planning.budget import BUDGETS
 from agv_core.planning.settings import INTEGER_FIELDS, PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams
@@ -25,6 +26,7 @@ from agv_core.sim.world import World, footprint
 from agv_core.vehicle.params import VehicleParams
 
 CIRCLE_SIDES = 32
+U_THRESHOLD_MARGIN = 1.0  # [m/s]: U_threshold = start speed + this, unless [planner] sets it
 PLANNER_KEYS = {f.name for f in fields(PlannerSettings)} - {
     "weights",
     "ipopt",
@@ -113,14 +115,25 @@ class Scenario:
         return World(tuple(o.polygon() for o in self.obstacles))
 
     def planner_settings(self, base: PlannerSettings | None = None) -> PlannerSettings:
-        """The planner's settings with this scenario's overrides and its LIDAR range."""
+        """The planner's settings with this scenario's overrides and its LIDAR range.
+
+        Without a ``U_threshold`` of its own the terminal speed bound (Eq. 11) is the start
+        speed plus ``U_THRESHOLD_MARGIN``: the plans may end a little faster than the truck
+        starts, never slower than it by a default.
+        """
         base = base or PlannerSettings()
         overrides = dict(self.planner)
         weights = {k: v for k, v in overrides.items() if k in WEIGHT_KEYS}
         top = {k: v for k, v in overrides.items() if k in PLANNER_KEYS}
+        top.setdefault("U_threshold", self.start.speed + U_THRESHOLD_MARGIN)
         return replace(
             base, R_lidar=self.lidar.range, weights=replace(base.weights, **weights), **top
         )
+
+    def with_planner(self, **overrides: Any) -> Scenario:
+        """This scenario with these ``[planner]`` settings added or replaced."""
+        merged = {**dict(self.planner), **overrides}
+        return replace(self, planner=tuple(sorted(merged.items())))
 
     def start_blockers(self) -> tuple[int, ...]:
         """Indices of the obstacles that touch the truck's body at the start."""
@@ -244,6 +257,9 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
         if key == "mode":
             if value not in ("variable", "constant"):
                 raise reader.fail(key, f"must be 'variable' or 'constant', got {value!r}")
+        elif key == "budget":
+            if value not in BUDGETS:
+                raise reader.fail(key, f"must be 'work' or 'wall', got {value!r}")
         elif key in ("warm_start", "warm_start_duals"):
             if not isinstance(value, bool):
                 raise reader.fail(key, f"must be true or false, got {value!r}")

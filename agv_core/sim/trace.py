@@ -34,10 +34,11 @@ STEP_COLUMNS = (
 
 @dataclass(frozen=True)
 class ReplanRecord:
-    """One replanning step: when, how long it took, what was chosen."""
+    """One replanning step: when, how long it took (wall and work seconds), what was chosen."""
 
     t: float
     step_time_s: float
+    step_work_s: float
     candidates: int
     succeeded: int
     chosen: tuple[int, ...] | None
@@ -69,6 +70,9 @@ class Trace:
     def solve_times(self) -> np.ndarray:
         return np.array([r.step_time_s for r in self.replans])
 
+    def solve_work(self) -> np.ndarray:
+        return np.array([r.step_work_s for r in self.replans])
+
 
 def _stat(values: np.ndarray, fn, empty: float | None = None) -> float | None:
     return empty if len(values) == 0 else float(fn(values))
@@ -81,9 +85,12 @@ def summary(
     outcome: str,
     time_to_goal: float | None,
     wall_time: float,
+    budget: str,
 ) -> dict[str, object]:
-    """The summary.json of ``agv simulate``."""
+    """The summary.json of ``agv simulate``: only ``wall_time_s`` and ``solve_time_*`` depend
+    on the machine (with the work budget)."""
     solve = trace.solve_times()
+    work = trace.solve_work()
     speed = trace.column("U")
     fz = (
         np.array(
@@ -100,6 +107,7 @@ def summary(
     return {
         "scenario": scenario,
         "mode": mode,
+        "budget": budget,
         "outcome": outcome,
         "time_to_goal_s": time_to_goal,
         "sim_time_s": trace.rows[-1][0] if trace.rows else 0.0,
@@ -114,6 +122,9 @@ def summary(
         "solve_time_p50_s": _stat(solve, np.median),
         "solve_time_p95_s": _stat(solve, lambda s: np.percentile(s, 95)),
         "solve_time_max_s": _stat(solve, np.max),
+        "solve_work_p50_s": _stat(work, np.median),
+        "solve_work_p95_s": _stat(work, lambda s: np.percentile(s, 95)),
+        "solve_work_max_s": _stat(work, np.max),
     }
 
 

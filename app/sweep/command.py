@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from agv_core.planning.budget import BUDGETS
 from agv_core.sim.fields import FieldSpec, FieldSpecError
 
 if TYPE_CHECKING:
@@ -68,6 +69,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(--workers is then ignored)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument(
+        "--budget",
+        choices=BUDGETS,
+        default="work",
+        help="what caps the solves: 'work' counts IPOPT iterations, so the rows do not depend "
+        "on the machine, its load or the workers (default); 'wall' counts wall-clock seconds",
+    )
     parser.add_argument(
         "--planner",
         action="append",
@@ -134,6 +142,8 @@ def parse_overrides(items: list[str]) -> tuple[tuple[str, float | bool], ...]:
 def generator_spec(args: argparse.Namespace) -> FieldSpec:
     values = {name: getattr(args, name) for name in GENERATOR_OPTIONS}
     overrides = parse_overrides(args.planner)
+    if args.budget != "work":
+        overrides = tuple(sorted({**dict(overrides), "budget": args.budget}.items()))
     try:
         return FieldSpec(**values, planner_overrides=overrides)
     except FieldSpecError as exc:
