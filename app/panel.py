@@ -75,6 +75,7 @@ class Panel:
         self, server: viser.ViserServer, runner: Runner, actions: dict[str, Callable[..., None]]
     ) -> None:
         self.server, self.runner = server, runner
+        self._showing = False
         gui = server.gui
         notify = self.notify_all
         with gui.add_folder("Run"):
@@ -90,8 +91,9 @@ class Panel:
         with gui.add_folder("Readout"):
             self.readout = gui.add_markdown("starting...")
         with gui.add_folder("Cost and speed threshold"):
-            self.U_threshold = gui.add_slider(
-                "U_threshold [m/s]", 5.0, 29.0, 0.5, runner.sim.planner.settings.U_threshold
+            self.U_threshold = gui.add_slider("U_threshold [m/s]", 5.0, 29.0, 0.5, 5.0)
+            self.U_threshold.value = _snapped(
+                runner.sim.planner.settings.U_threshold, self.U_threshold
             )
             self.U_threshold.on_update(guarded(notify, lambda _e: self._settings_changed()))
             gui.add_markdown("Weights are set as log10 (e.g. -2 means 0.01).")
@@ -153,22 +155,39 @@ class Panel:
         actions[label]()
 
     def planner_settings(self, base: PlannerSettings) -> PlannerSettings:
-        """The settings the sliders show, on top of ``base``."""
-        weights = {name: 10.0**h.value for name, h in self.weights.items()}
-        return replace(
-            base,
-            U_threshold=float(self.U_threshold.value),
-            weights=replace(base.weights, **weights),
-        )
+        """The settings the sliders show, on top of ``base``.
+
+        A slider that still shows ``base``'s value (to its 0.1 step in log10) leaves that
+        value as it is: moving the sliders to a loaded scenario's settings must not round them.
+        """
+        weights = {
+            w.name: 10.0 ** self.weights[w.name].value
+            for w in WEIGHT_SLIDERS
+            if self.weights[w.name].value != _clamped_log(getattr(base.weights, w.name), w)
+        }
+        U_threshold = float(self.U_threshold.value)
+        if U_threshold == _snapped(base.U_threshold, self.U_threshold):
+            U_threshold = base.U_threshold
+        return replace(base, U_threshold=U_threshold, weights=replace(base.weights, **weights))
 
     def _settings_changed(self) -> None:
+        if self._showing:
+            return
         self.runner.set_planner_settings(self.planner_settings(self.runner.sim.planner.settings))
 
     def show_settings(self, settings: PlannerSettings) -> None:
-        """Move the sliders to ``settings`` (after loading a scenario with its own)."""
-        self.U_threshold.value = settings.U_threshold
-        for w in WEIGHT_SLIDERS:
-            self.weights[w.name].value = _clamped_log(getattr(settings.weights, w.name), w)
+        """Move the sliders to ``settings`` (after loading a scenario with its own).
+
+        viser calls a slider's update callback when the server sets its value; these moves
+        only show the loaded settings and post nothing.
+        """
+        self._showing = True
+        try:
+            self.U_threshold.value = _snapped(settings.U_threshold, self.U_threshold)
+            for w in WEIGHT_SLIDERS:
+                self.weights[w.name].value = _clamped_log(getattr(settings.weights, w.name), w)
+        finally:
+            self._showing = False
 
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
@@ -201,6 +220,12 @@ def _plot(gui, title: str, series: list[tuple[str, str]]):
         scales={"x": viser.uplot.Scale(time=False, auto=True)},
         aspect=2.0,
     )
+
+
+def _snapped(value: float, slider: viser.GuiSliderHandle) -> float:
+    """``value`` as ``slider`` shows it: within its range, on its step grid."""
+    steps = round((min(max(value, slider.min), slider.max) - slider.min) / slider.step)
+    return float(slider.min + steps * slider.step)
 
 
 def _clamped_log(value: float, w: WeightSlider) -> float:

@@ -2,6 +2,7 @@
 
 import math
 import time
+from dataclasses import replace
 
 import pytest
 
@@ -40,6 +41,16 @@ def test_every_slider_reaches_the_planner(app):
         )
     app.panel.U_threshold.value = 12.5
     wait_for(lambda: app.runner.sim.planner.settings.U_threshold == 12.5, what="U_threshold")
+
+
+def test_moving_one_slider_leaves_every_other_setting_exact(app):
+    before = app.runner.sim.planner.settings
+    app.panel.weights["w_psi"].value = -1.5
+    wait_for(lambda: app.runner.sim.planner.settings.weights.w_psi == 10.0**-1.5, what="w_psi")
+    after = app.runner.sim.planner.settings
+    # w_t = 0.05 shows as -1.3 on its slider, which is 0.0501: it must stay 0.05.
+    assert replace(after.weights, w_psi=before.weights.w_psi) == before.weights
+    assert after.U_threshold == before.U_threshold
 
 
 def test_a_drag_handler_call_moves_the_obstacle_in_the_world(app):

@@ -1,8 +1,8 @@
-"""The same small sweep through local processes and through a local Dask cluster: same rows.
+"""The same small sweep through one and two local processes and a local Dask cluster: same rows.
 
-The fields lift the planner's wall-time caps (``planner_overrides``), so every IPOPT solve runs
-to its end (convergence or its iteration limit) whatever the machine's load, and the runs are
-deterministic: every column but the wall times and the worker must be equal.
+The planner's default work budget caps every IPOPT solve by iterations, not seconds, so the
+runs do not depend on the machine's load or on which worker ran them: every column but the wall
+times and the worker must be equal.
 """
 
 from dataclasses import replace
@@ -16,7 +16,6 @@ from app.sweep.pools import DaskPool, LocalPool
 from app.sweep.rows import COLUMNS, WALL_COLUMNS, key_of
 
 # 110 m corridors at 10 m/s, seed 11: one obstacle on or next to the straight line per field.
-UNCAPPED = (("solve_time_cap", 10.0), ("warm_solve_time_cap", 10.0), ("step_time_cap", 60.0))
 COMPARED = [c for c in COLUMNS if c not in (*WALL_COLUMNS, "worker")]
 
 
@@ -27,7 +26,7 @@ def small_sweep(out) -> SweepConfig:
         speeds=(10.0,),
         modes=("variable", "constant"),
         out=out,
-        base=replace(FieldSpec(), corridor_length=110.0, planner_overrides=UNCAPPED),
+        base=replace(FieldSpec(), corridor_length=110.0),
         progress=False,
     )
 
@@ -36,14 +35,18 @@ def by_key(rows):
     return {key_of(r): r for r in rows}
 
 
+def local_sweep(out, workers: int):
+    config = small_sweep(out)
+    pool = LocalPool(workers)
+    try:
+        return config, run_sweep(config, pool)
+    finally:
+        pool.close()
+
+
 @pytest.fixture(scope="module")
 def both(tmp_path_factory):
-    local_config = small_sweep(tmp_path_factory.mktemp("local"))
-    local_pool = LocalPool(2)
-    try:
-        local = run_sweep(local_config, local_pool)
-    finally:
-        local_pool.close()
+    local_config, local = local_sweep(tmp_path_factory.mktemp("local"), 2)
     dask_config = small_sweep(tmp_path_factory.mktemp("dask"))
     with LocalCluster(
         n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None
@@ -54,6 +57,16 @@ def both(tmp_path_factory):
         finally:
             dask_pool.close()
     return (local_config, local), (dask_config, dask)
+
+
+def test_one_worker_gives_the_rows_two_give(both, tmp_path):
+    (_, two), _ = both
+    _, one = local_sweep(tmp_path, 1)
+    a, b = by_key(two.rows), by_key(one.rows)
+    assert set(a) == set(b)
+    for key, row in a.items():
+        assert {c: row[c] for c in COMPARED} == {c: b[key][c] for c in COMPARED}
+    assert len({r["worker"] for r in one.rows}) == 1
 
 
 def test_local_and_dask_pools_give_the_same_rows(both):
