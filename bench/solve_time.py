@@ -12,9 +12,10 @@ the LIDAR data processor (``agv_core.regions.process``), exactly as the closed l
   per gap, the opening beyond), the regions package left out.
 
 Prints, per replanning step (all candidates together) and per OCP, median / p95 / max solve
-time, IPOPT iteration counts and the share of OCPs that converged. Targets (2-core machine):
-step p95 <= 0.25 s, no step over 0.5 s, converged share >= 0.99. The authors' MATLAB planner
-took 0.70 s per OCP (formulation.md section 5).
+time (wall clock), the step's solver work (work seconds, docs/planner.md), IPOPT iteration
+counts and the share of OCPs that converged. ``--budget wall`` caps the solves by wall time.
+Targets (2-core machine): step p95 <= 0.25 s, no step over 0.5 s, converged share >= 0.99.
+The authors' MATLAB planner took 0.70 s per OCP (formulation.md section 5).
 
     .venv/bin/python bench/solve_time.py [--field all] [--json out.json] [--degree 15] ...
 """
@@ -203,6 +204,7 @@ def percentile(values: list[float], q: float) -> float:
 
 def summarise(plans: list[Plan]) -> dict:
     steps = [p.step_time_s for p in plans]
+    work = [p.step_work_s for p in plans]
     ocps = [c for p in plans for c in p.candidates if c.initial_guess != "none"]
     times = [c.solve_time_s for c in ocps]
     iters = [c.iterations for c in ocps]
@@ -212,6 +214,9 @@ def summarise(plans: list[Plan]) -> dict:
         "step_p50_s": percentile(steps, 50),
         "step_p95_s": percentile(steps, 95),
         "step_max_s": max(steps),
+        "step_work_p50_s": percentile(work, 50),
+        "step_work_p95_s": percentile(work, 95),
+        "step_work_max_s": max(work),
         "ocp_p50_s": percentile(times, 50),
         "ocp_p95_s": percentile(times, 95),
         "ocp_max_s": max(times),
@@ -231,7 +236,8 @@ def print_table(title: str, summary: dict) -> None:
     print(f"== {title}: {summary['steps']} steps, {summary['ocps']} OCPs, "
           f"{summary['fallbacks']} fallbacks; initial guesses {summary['guesses']}")  # fmt: skip
     print(f"{'':24s}{'median':>10s}{'p95':>10s}{'max':>10s}")
-    for label, key in (("step (all candidates) s", "step"), ("per OCP s", "ocp")):
+    rows = (("step (all candidates) s", "step"), ("step work s", "step_work"), ("per OCP s", "ocp"))
+    for label, key in rows:
         row = [summary[f"{key}_{q}_s"] for q in ("p50", "p95", "max")]
         print(f"{label:24s}" + "".join(f"{v:10.3f}" for v in row))
     row = [summary[f"iter_{q}"] for q in ("p50", "p95", "max")]
@@ -255,6 +261,7 @@ def settings_from(args: argparse.Namespace) -> PlannerSettings:
         max_total_nodes=args.max_total_nodes,
         warm_start=not args.cold,
         warm_start_duals=not args.no_duals,
+        budget=args.budget,
         warm_solve_time_cap=args.warm_cap,
         solve_time_cap=args.cold_cap,
         ipopt=tuple(ipopt.items()),
@@ -291,6 +298,12 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--no-duals", action="store_true", help="no IPOPT warm start")
     parser.add_argument("--symbolic", choices=("SX", "MX", "MX+expand"), default="SX")
     parser.add_argument("--workers", type=int, default=0, help="worker processes (0: serial)")
+    parser.add_argument(
+        "--budget",
+        choices=("work", "wall"),
+        default=d.budget,
+        help="what the caps count: IPOPT iterations (work, the default) or wall seconds",
+    )
     parser.add_argument("--warm-cap", type=float, default=d.warm_solve_time_cap)
     parser.add_argument("--cold-cap", type=float, default=d.solve_time_cap)
     parser.add_argument("--tol", type=float)
