@@ -58,6 +58,20 @@ def test_writing_round_trips(tmp_path):
     assert sc.load(path) == s
 
 
+def test_without_its_own_u_threshold_a_scenario_may_end_1_m_per_s_above_its_start_speed():
+    for speed in (12.0, 20.0, 25.0):
+        text = GOOD.replace("U_threshold = 15.0\n", "").replace("speed = 20.0", f"speed = {speed}")
+        assert sc.parse(text).planner_settings().U_threshold == speed + 1.0
+
+
+def test_the_budget_is_work_unless_the_file_asks_for_wall():
+    assert sc.parse(GOOD).planner_settings().budget == "work"
+    wall = sc.parse(GOOD.replace("w_t = 0.1", 'w_t = 0.1\nbudget = "wall"'))
+    assert wall.planner_settings().budget == "wall"
+    assert sc.parse(sc.dumps(wall)) == wall
+    assert wall.with_planner(budget="work").planner_settings().budget == "work"
+
+
 def test_name_defaults_to_the_file_stem(tmp_path):
     path = tmp_path / "my_field.toml"
     path.write_text(GOOD.replace('name = "demo"\n', ""))
@@ -93,6 +107,8 @@ def _bad(text: str) -> sc.ScenarioError:
         ("radius = 8.0", "radius = 0.0", "obstacles[1].circle.radius"),
         ("w_t = 0.1", "w_tt = 0.1", "planner.w_tt"),
         ("w_t = 0.1", "w_t = -0.1", "planner"),
+        ("w_t = 0.1", 'budget = "cpu"', "planner.budget"),
+        ("w_t = 0.1", "budget = 1", "planner.budget"),
         ("max_time = 45.0", "max_time = 45.0\nsteps = 3", "sim.steps"),
         ("[lidar]\nrange = 90.0", "[lidar]\nrange = 90.0\nfov = 1", "lidar.fov"),
     ],

@@ -27,7 +27,8 @@ max_time = 3.0
 KEYS = {
     "scenario", "mode", "outcome", "time_to_goal_s", "sim_time_s", "wall_time_s",
     "min_clearance_m", "min_rear_fz_n", "min_fz_n", "min_speed_mps", "max_speed_mps", "replans",
-    "fallbacks", "solve_time_p50_s", "solve_time_p95_s", "solve_time_max_s",
+    "fallbacks", "solve_time_p50_s", "solve_time_p95_s", "solve_time_max_s", "budget",
+    "solve_work_p50_s", "solve_work_p95_s", "solve_work_max_s",
 }  # fmt: skip
 
 
@@ -41,6 +42,7 @@ def test_a_short_run_writes_summary_trace_and_figures(tmp_path):
         summary = json.loads((out / mode / "summary.json").read_text())
         assert set(summary) >= KEYS
         assert summary["mode"] == mode and summary["scenario"] == "short"
+        assert summary["budget"] == "work"
         assert summary["outcome"] == "timeout" and summary["time_to_goal_s"] is None
         assert summary["sim_time_s"] == pytest.approx(3.0, abs=0.05)
         assert summary["replans"] == 6
@@ -67,6 +69,17 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, text, fiel
     line = refusal(agv("simulate", str(scenario), "--out", str(out)))
     assert "bad.toml" in line and field in line
     assert not out.exists()
+
+
+def test_budget_wall_caps_by_wall_time_and_says_so(tmp_path):
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(SHORT)
+    out = tmp_path / "out"
+    result = agv("simulate", str(scenario), "--mode", "variable", "--budget", "wall",
+                 "--out", str(out), timeout=600)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert json.loads((out / "variable" / "summary.json").read_text())["budget"] == "wall"
+    assert agv("simulate", str(scenario), "--budget", "cpu").returncode == 2
 
 
 def test_unknown_mode_exits_2(tmp_path):

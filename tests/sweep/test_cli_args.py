@@ -31,6 +31,7 @@ def free_port() -> int:
         (("--length", "-100"), ("--length",)),
         (("--planner", "w_tt=1"), ("--planner", "w_tt")),
         (("--planner", "w_t"), ("--planner", "KEY=VALUE")),
+        (("--budget", "cpu"), ("--budget", "cpu")),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, words):
@@ -61,3 +62,15 @@ def test_a_folder_of_another_generator_is_refused(tmp_path):
     assert result.returncode == 2
     assert "other generator settings" in result.stderr and "corridor_length" in result.stderr
     assert not (out / "results.csv").exists()
+
+
+def test_budget_wall_reaches_every_field_and_work_is_the_default():
+    from app.cli import build_parser
+    from app.sweep.command import generator_spec
+
+    def spec(*args):
+        return generator_spec(build_parser().parse_args(["bench", "fields", *args]))
+
+    assert "budget" not in dict(spec().planner_overrides)
+    wall = spec("--budget", "wall", "--planner", "w_t=0.2")
+    assert dict(wall.planner_overrides) == {"budget": "wall", "w_t": 0.2}
