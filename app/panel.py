@@ -171,9 +171,8 @@ class Panel:
         return replace(base, U_threshold=U_threshold, weights=replace(base.weights, **weights))
 
     def _settings_changed(self) -> None:
-        if self._showing:
-            return
-        self.runner.set_planner_settings(self.planner_settings(self.runner.sim.planner.settings))
+        if not self._showing:
+            self.runner.change_settings(self.planner_settings)
 
     def show_settings(self, settings: PlannerSettings) -> None:
         """Move the sliders to ``settings`` (after loading a scenario with its own).

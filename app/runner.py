@@ -297,5 +297,7 @@ class Runner:
             world = self.scenario.world()
         self.post(lambda sim: sim.set_world(world))
 
-    def set_planner_settings(self, settings: PlannerSettings) -> None:
-        self.post(lambda sim: sim.set_planner_settings(settings))
+    def change_settings(self, change: Callable[[PlannerSettings], PlannerSettings]) -> None:
+        """Give the planner ``change(its settings)`` before the next cycle, read then: a load
+        or reset queued before it is applied first."""
+        self.post(lambda sim: sim.set_planner_settings(change(sim.planner.settings)))

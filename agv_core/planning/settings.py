@@ -73,6 +73,7 @@ def default_ipopt_options() -> dict[str, object]:
         "mu_strategy": "monotone",
         "print_level": 0,
         "sb": "yes",
+        "option_file_name": "",  # never read an ipopt.opt from the working directory
     }
 
 

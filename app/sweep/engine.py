@@ -2,8 +2,10 @@
 
 Runs are submitted field by field (every speed and mode of field 0 first), and each finished
 run is appended to ``results.csv`` at once, so an interrupted sweep loses only the runs that
-were in flight; a rerun with the same arguments does the rest. ``sweep.json`` keeps the
-generator's settings: a folder is never extended with fields drawn differently.
+were in flight; a rerun with the same arguments does the rest. Once every run is done the file
+is rewritten in key order, so a finished sweep's file does not depend on the workers.
+``sweep.json`` keeps the generator's settings: a folder is never extended with fields drawn
+differently.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from agv_core.sim.scenario import dumps
 from app.sweep.plots import plot_success_rate, plot_time_ratio
 from app.sweep.pools import Pool, open_pool
 from app.sweep.report import RunInfo, write_summary
-from app.sweep.results import ResultsWriter, read_rows
+from app.sweep.results import ResultsWriter, read_rows, sort_rows
 from app.sweep.rows import Key, key_of
 from app.sweep.stats import GroupStats, by_group
 from app.sweep.task import run_task
@@ -219,6 +221,7 @@ def run_sweep(config: SweepConfig, pool: Pool | None = None) -> SweepResult:
         done = {key_of(row) for row in read_rows(config.results_path)}
         pending = [run for run in runs if run.key not in done]
         execute(pool, pending, config, len(runs) - len(pending), tally)
+        sort_rows(config.results_path)
         finished = True
     finally:
         if own_pool:

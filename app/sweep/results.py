@@ -54,6 +54,24 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def sort_rows(path: Path) -> None:
+    """Rewrite ``path`` with its rows in key order (field, seed, speed, mode).
+
+    Rows are appended as runs finish, in an order that depends on the workers; sorted, the
+    file of a finished sweep is the same whatever ran it. The new file replaces the old one
+    only once it is complete.
+    """
+    rows = sorted(read_rows(path), key=key_of)
+    partial = path.with_suffix(".csv.partial")
+    with partial.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        writer.writerows(format_row(row) for row in rows)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(partial, path)
+
+
 def done_keys(path: Path) -> set[Key]:
     return {key_of(row) for row in read_rows(path)}
 

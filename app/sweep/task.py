@@ -1,7 +1,10 @@
 """One run of a sweep, as a top-level function of plain data (it pickles for any pool).
 
 Each worker process builds its own ``Simulation``; the solvers are built once per process (the
-closed loop's shared solver cache), so a worker's first run takes longer to start.
+closed loop's shared solver cache), so a worker's first run takes longer to start. CasADi's
+solvers are not safe to build or call from several threads at once (a Dask worker started
+without ``--nthreads 1`` runs tasks in threads: evaluations came back NaN and the process
+crashed), so the runs of one process take turns.
 """
 
 from __future__ import annotations
@@ -9,10 +12,13 @@ from __future__ import annotations
 import math
 import os
 import socket
+import threading
 from typing import Any
 
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import Scenario, parse
+
+_ONE_RUN_AT_A_TIME = threading.Lock()
 
 
 def straight_time(scenario: Scenario) -> float:
@@ -63,5 +69,6 @@ def run_task(scenario_toml: str, mode: str, speed: float, field: int, seed: int)
         raise ValueError(
             f"field {field}: the scenario starts at {scenario.start.speed}, not {speed}"
         )
-    summary = Simulation(scenario, mode).run()
+    with _ONE_RUN_AT_A_TIME:
+        summary = Simulation(scenario, mode).run()
     return row_from_summary(summary, scenario, field, seed, speed)

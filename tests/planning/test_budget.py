@@ -12,6 +12,7 @@ from agv_core.planning import (
     PlannerSettings,
     PlanningState,
     ProcessExecutor,
+    SolverCache,
     SolverKey,
 )
 from agv_core.planning.budget import iterations_within, solve_work
@@ -93,3 +94,10 @@ def test_two_workers_keep_exactly_the_candidates_one_keeps(cache, one_solve_work
             b.work_s,
         )
     assert serial.trajectory.x.tobytes() == parallel.trajectory.x.tobytes()
+
+
+def test_an_ipopt_opt_file_in_the_working_directory_changes_nothing(tmp_path, monkeypatch):
+    (tmp_path / "ipopt.opt").write_text("max_cpu_time 1e-6\n")  # would stop every solve at once
+    monkeypatch.chdir(tmp_path)
+    plan = three_corridors(Planner(PlannerSettings(), cache=SolverCache(VehicleParams())))
+    assert all(c.success and c.iterations > 1 for c in plan.candidates)

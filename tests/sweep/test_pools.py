@@ -48,8 +48,10 @@ def local_sweep(out, workers: int):
 def both(tmp_path_factory):
     local_config, local = local_sweep(tmp_path_factory.mktemp("local"), 2)
     dask_config = small_sweep(tmp_path_factory.mktemp("dask"))
+    # One worker process with two threads, as `dask worker` starts by default on 2 cores: the
+    # runs of one process must take turns (app/sweep/task.py).
     with LocalCluster(
-        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None
+        n_workers=1, processes=True, threads_per_worker=2, dashboard_address=None
     ) as cluster:
         dask_pool = DaskPool(cluster.scheduler_address)
         try:

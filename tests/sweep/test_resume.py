@@ -49,8 +49,10 @@ def test_a_killed_sweep_reruns_only_the_missing_runs(tmp_path):
     rerun = agv("bench", "fields", "--n", str(N), *EASY, "--workers", "2", "--out", str(out))
     assert rerun.returncode == 0, rerun.stderr
     after = keys(results)
-    assert after[: len(before)] == before
+    assert set(before) < set(after)
     assert len(after) == len(set(after)) == 2 * N
+    # The finished file is in key order, whatever order the runs finished in.
+    assert after == sorted(after, key=lambda k: (int(k[0]), float(k[1]), k[2]))
     assert f"ran {2 * N - len(before)} runs" in rerun.stdout
     with results.open() as f:
         lines = list(csv.reader(f))
