@@ -32,6 +32,12 @@ PSI_FADE_DISTANCE = 10.0
 AT_GOAL = 1e-6  # [m]: closer than this psi_frg is taken as 0 (a cold guess ends on the goal)
 
 
+def stop_distance(U: ca.SX | float, decel: ca.SX | float, jerk: float) -> ca.SX | float:
+    """Distance to rest from speed U braking straight at ``decel``, the braking ramped up at
+    ``jerk`` (Eq. 10): U^2 / (2 decel) + U decel / (2 jerk)."""
+    return U**2 / (2.0 * decel) + U * decel / (2.0 * jerk)
+
+
 @dataclass(frozen=True)
 class OCPShape:
     """What a solver is built for: phases, hp mesh per phase, padded lines per sub-region."""
@@ -65,6 +71,9 @@ class OCPParameters:
 
     ``xi0``: the initial state of Eq. (3); ``regions``: (n_phases, n_lines, 3) rows
     [A, B, C] with A x + B y <= C (Eq. 22); ``goal``, ``phi_g``: target and approach direction.
+    ``stop_lines``: (n_lines,) 1 for the rows of the last sub-region that the plan's end must
+    keep at least the stopping distance (braking at ``stop_decel`` m/s^2) from, 0 for the
+    others; None: all 0.
     """
 
     xi0: np.ndarray
@@ -74,8 +83,12 @@ class OCPParameters:
     weights: Weights
     U_threshold: float
     R_lidar: float
+    stop_lines: np.ndarray | None = None
+    stop_decel: float = 1.0
 
     def vector(self) -> np.ndarray:
+        n_lines = np.shape(self.regions)[1]
+        stop = np.zeros(n_lines) if self.stop_lines is None else self.stop_lines
         return np.concatenate(
             (
                 np.asarray(self.xi0, float),
@@ -84,6 +97,8 @@ class OCPParameters:
                 np.asarray(self.regions, float).ravel(),
                 self.weights.as_tuple(),
                 [self.U_threshold, self.R_lidar],
+                np.asarray(stop, float).ravel(),
+                [self.stop_decel],
             )
         )
 
@@ -129,6 +144,8 @@ class _Symbols:
     weights: dict
     U_threshold: ca.SX
     R_lidar: ca.SX
+    stop_lines: ca.SX
+    stop_decel: ca.SX
 
 
 class MultiPhaseOCP:
@@ -188,7 +205,7 @@ class MultiPhaseOCP:
         P = self._parameters(par)
         X, Z, durations, slack = self._variables(w, P.xi0)
         cost_integral = self._collocation(X, Z, durations, P)
-        self._add("region", self._region_rows(X, slack, P.regions), -np.inf, 0.0)
+        self._add("region", self._region_rows(X, slack, P), -np.inf, 0.0)
         self._path_rows(X[:, 1:])
         self._terminal_rows(X[:, -1], durations, P)
         J = self._objective(X[:, -1], ca.sum1(durations), cost_integral, slack, P)
@@ -200,7 +217,7 @@ class MultiPhaseOCP:
     def n_p(self) -> int:
         """Length of the parameter vector (``OCPParameters.vector``)."""
         s = self.shape
-        return N_STATE + 3 + s.n_phases * s.n_lines * 3 + len(WEIGHT_NAMES) + 2
+        return N_STATE + 3 + s.n_phases * s.n_lines * 3 + len(WEIGHT_NAMES) + 2 + s.n_lines + 1
 
     def _parameters(self, par: ca.SX) -> _Symbols:
         s = self.shape
@@ -211,14 +228,17 @@ class MultiPhaseOCP:
             for i in range(s.n_phases)
         ]
         w = ca.vertsplit(par[k + n_reg : k + n_reg + len(WEIGHT_NAMES)])
+        j = k + n_reg + len(WEIGHT_NAMES) + 2  # after U_threshold and R_lidar
         return _Symbols(
             xi0=par[:N_STATE],
             goal=par[N_STATE : N_STATE + 2],
             phi_g=par[N_STATE + 2],
             regions=rows,
             weights=dict(zip(WEIGHT_NAMES, w, strict=True)),
-            U_threshold=par[-2],
-            R_lidar=par[-1],
+            U_threshold=par[j - 2],
+            R_lidar=par[j - 1],
+            stop_lines=par[j : j + s.n_lines],
+            stop_decel=par[j + s.n_lines],
         )
 
     def _variables(self, w: ca.SX, xi0: ca.SX) -> tuple:
@@ -248,18 +268,23 @@ class MultiPhaseOCP:
         self._add("dynamics", ca.horzcat(*defects), 0.0, 0.0)
         return integral
 
-    def _region_rows(self, X: ca.SX, slack: ca.SX, regions: list) -> ca.SX:
+    def _region_rows(self, X: ca.SX, slack: ca.SX, P: _Symbols) -> ca.SX:
         """A x + B y - C - slack <= 0 (Eq. 4, 22) at every node of each phase, its ends included.
 
         The node shared by phases i and i+1 carries both sets, so the switch lies in both
-        sub-regions; the measured start (node 0) is no decision and carries none.
+        sub-regions; the measured start (node 0) is no decision and carries none. At the end
+        node the lines marked in ``stop_lines`` are kept by the stopping distance as well
+        (``stop_distance(U(T_p))``): the truck can still brake to rest before them, whatever
+        its heading there.
         """
         s = self.shape
         rows = []
-        for i, abc in enumerate(regions):
+        for i, abc in enumerate(P.regions):
             for node in range(max(i * s.n_col, 1), (i + 1) * s.n_col + 1):
                 rows.append(abc[:, 0] * X[IX, node] + abc[:, 1] * X[IY, node] - abc[:, 2]
                             - slack[node - 1])  # fmt: skip
+        stop = stop_distance(X[IU, -1], P.stop_decel, self.vehicle.J_max)
+        rows[-1] = rows[-1] + P.stop_lines * stop
         return ca.vertcat(*rows)
 
     def _path_rows(self, X: ca.SX) -> None:

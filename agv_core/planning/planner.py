@@ -76,6 +76,14 @@ def _unposable(label: tuple[int, ...]) -> Candidate:
     )
 
 
+def far_lines(rows: np.ndarray) -> np.ndarray:
+    """1 for the rows of a sub-region (local frame, origin at the sensor) that close it ahead,
+    0 for the others: the lines the origin lies strictly inside of, i.e. its far lines, not
+    the rays through the sensor, a near line behind a corner, or padding."""
+    real = np.hypot(rows[:, 0], rows[:, 1]) > 0.5
+    return (real & (rows[:, 2] > 1e-3)).astype(float)
+
+
 def choose(candidates: Sequence[Candidate]) -> int | None:
     """The comparator: index of the successful candidate with the lowest cost J, or None."""
     best = None
@@ -131,6 +139,8 @@ class Planner:
         self.symbolic = symbolic
         self.builds = 0
         self.previous: Plan | None = None
+        speeds = np.linspace(0.0, self.vehicle.U_max, 100)
+        self._stop_decel = float(np.min(-a_x_min(speeds, self.vehicle.envelope)))
         self._memory: list[CollocatedSolution] = []
         self._memory_age = 0.0
 
@@ -171,13 +181,16 @@ class Planner:
         safe_region: SafeRegionTest | None = None,
         labels: Sequence[tuple[int, ...]] | None = None,
         elapsed: float | None = None,
+        closed: Sequence[bool] | None = None,
     ) -> Plan:
         """Solve every sequence, compare, and return the plan to execute (never raises on a solve).
 
         ``labels`` name each sequence by its sub-region indices (default: position in the list,
         phase by phase); ``elapsed`` is the time since the previous call (default t_exec);
         ``safe_region`` decides whether the previous plan's rest may be reused (default: the
-        union of the given sub-regions).
+        union of the given sub-regions). ``closed`` marks the sequences whose last sub-region is
+        closed by a seen obstacle (default: none): in variable-speed mode their plan must end
+        where the truck can still brake to rest before its far lines (``far_lines``).
         """
         start = self.clock()
         s = self.settings
@@ -187,7 +200,8 @@ class Planner:
         if labels is None:
             labels = [tuple(range(len(seq))) for seq in sequences]
         labels = [tuple(label) for label in labels]
-        candidates = self._candidates(step, sequences, labels)
+        closed = [False] * len(sequences) if closed is None else [bool(c) for c in closed]
+        candidates = self._candidates(step, sequences, labels, closed)
         chosen = choose(candidates)
         if chosen is None:
             plan = self._fallback(step, candidates, sequences, safe_region)
@@ -227,22 +241,26 @@ class Planner:
         step: _Step,
         sequences: Sequence[Sequence[HalfPlaneRegion]],
         labels: list[tuple[int, ...]],
+        closed: list[bool],
     ) -> tuple[Candidate, ...]:
-        """One candidate per sequence, its first max_phases sub-regions (all of them safe).
+        """One candidate per sequence, its first max_phases sub-regions (all of them safe; a
+        sequence cut short no longer ends in its closed sub-region).
 
         If none succeeds, the warm-started ones that failed are solved again from a cold
         polyline guess while the step budget lasts.
         """
         keep = self.settings.max_phases
+        closed = [c and len(seq) <= keep for c, seq in zip(closed, sequences, strict=True)]
         sequences = [list(seq)[:keep] for seq in sequences]
         labels = [label[:keep] for label in labels]
-        out = self._solve_all(step, sequences, labels, cold=False)
+        out = self._solve_all(step, sequences, labels, closed, cold=False)
         if any(c.success for c in out):
             return out
         retry = [i for i, c in enumerate(out) if c.initial_guess in ("shifted", "rephased")]
         again = self._solve_all(
-            step, [sequences[i] for i in retry], [labels[i] for i in retry], cold=True
-        )
+            step, [sequences[i] for i in retry], [labels[i] for i in retry],
+            [closed[i] for i in retry], cold=True,
+        )  # fmt: skip
         out = list(out)
         for i, candidate in zip(retry, again, strict=True):
             if candidate.success or candidate.status != SKIPPED:
@@ -254,9 +272,13 @@ class Planner:
         step: _Step,
         sequences: list[list[HalfPlaneRegion]],
         labels: list[tuple[int, ...]],
+        closed: list[bool],
         cold: bool,
     ) -> tuple[Candidate, ...]:
-        prepared = [self._prepared(step, seq, cold) for seq in sequences]
+        prepared = [
+            self._prepared(step, seq, stop, cold)
+            for seq, stop in zip(sequences, closed, strict=True)
+        ]
         jobs = [p[0] for p in prepared if p is not None]
         results = iter(self.executor.run(jobs, step.budget))
         out = []
@@ -296,17 +318,20 @@ class Planner:
         return SolverKey(shape, warm, options, cap, s.budget, self.symbolic)
 
     def _prepared(
-        self, step: _Step, sequence: Sequence[HalfPlaneRegion], cold: bool = False
+        self, step: _Step, sequence: Sequence[HalfPlaneRegion], closed: bool, cold: bool
     ) -> tuple[SolveJob, _Prepared] | None:
         """The solve job of one sequence and what its result needs; None if it cannot be posed."""
         try:
-            return self._prepare(step, sequence, cold)
+            return self._prepare(step, sequence, closed, cold)
         except Exception:  # a bad sequence is a failed candidate, not a crash
             return None
 
     def _prepare(
-        self, step: _Step, sequence: Sequence[HalfPlaneRegion], cold: bool
+        self, step: _Step, sequence: Sequence[HalfPlaneRegion], closed: bool, cold: bool
     ) -> tuple[SolveJob, _Prepared]:
+        """A sequence that ends in a closed sub-region (``closed``) must end where the truck
+        can still brake to rest before that sub-region's far lines (``far_lines``); in
+        variable-speed mode only (at constant speed the truck cannot brake)."""
         s = self.settings
         shape = self._shape(sequence, float(step.xi0[IU]))
         ocp = self.cache.ocp(shape, self.symbolic)
@@ -320,8 +345,17 @@ class Planner:
             and self._continues_executed(guess.source)
         )
         key = self._key(shape, warm)
+        stop = far_lines(rows[-1]) if closed and s.mode == "variable" else None
         params = OCPParameters(
-            step.xi0, step.goal, step.phi_g, rows, s.weights, s.U_threshold, s.R_lidar
+            step.xi0,
+            step.goal,
+            step.phi_g,
+            rows,
+            s.weights,
+            s.U_threshold,
+            s.R_lidar,
+            stop,
+            s.stop_decel_share * self._stop_decel,
         )
         bounds = ocp.bounds(
             OCPBounds(s.mode == "constant", step.T_p_min, s.T_p_max, s.T_phase_min, s.U_floor)

@@ -136,6 +136,9 @@ class PlannerSettings:
       at most this [m].
     - ``max_region_violation``: a solution whose soft sub-region constraints are violated by more
       than this [m] at a node is not a success.
+    - ``stop_decel_share``: a sequence that ends in a sub-region closed by a seen obstacle must
+      end where the truck can brake to rest before that obstacle, braking at this share of
+      the smallest |a_x,min| of the envelope (Eq. 9; 3.56 m/s^2 at rest), ramped up at J_max.
     """
 
     mode: Mode = "variable"
@@ -160,6 +163,7 @@ class PlannerSettings:
     warm_solve_time_cap: float = 0.1
     step_time_cap: float = 0.45
     max_region_violation: float = 0.25
+    stop_decel_share: float = 0.5
     warm_start: bool = True
     guess_tolerance: float = 1.0
     warm_start_duals: bool = True
@@ -181,7 +185,7 @@ class PlannerSettings:
         require_positive(
             self, "U_threshold", "R_lidar", "T_p_min", "range_share", "T_phase_min", "t_exec",
             "solve_time_cap", "warm_solve_time_cap", "step_time_cap", "max_region_violation",
-            "guess_tolerance",
+            "guess_tolerance", "stop_decel_share",
         )  # fmt: skip
         require_ordered(self, "T_p_min", "T_p_max")
         for name in INTEGER_FIELDS:
