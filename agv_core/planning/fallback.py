@@ -23,7 +23,7 @@ from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import N_CONTROL, N_STATE, rhs
 
-U_STOPPED = 0.5  # [m/s]: below this the braking plan holds the speed instead of braking
+U_STOPPED = 0.5  # [m/s]: a braking plan this slow comes to rest (the model is singular there)
 
 
 def reusable_rest(
@@ -110,7 +110,8 @@ def braking_trajectory(
     """Braking at ``share`` of a_x,min along the planning model (Eq. 14), world frame, RK4 at
     step dt.
 
-    Starts from the Eq. (3) state (carried U, a_x, delta_f); U never drops below U_min. With a
+    Starts from the Eq. (3) state (carried U, a_x, delta_f). Once U is down to U_STOPPED the
+    truck is at rest: the plan stays where it is at U_min (the driver brakes to a stop). With a
     ``path`` (the previous plan's rest) the wheel steers after it by pure pursuit, so the
     truck brakes along that path; without one, or past its end, the wheel straightens. The
     share is 1 (full braking) by default, PATH_BRAKING along a path.
@@ -128,13 +129,15 @@ def braking_trajectory(
     out = np.empty((8, n + 1))
     out[:, 0] = xi
     for k in range(n):
+        if xi[3] <= U_STOPPED:  # at rest from here: not integrated (singular at standstill)
+            xi[3], xi[4], xi[5], xi[7] = p.U_min, 0.0, 0.0, 0.0
+            out[:, k + 1] = xi
+            continue
         delta_target = 0.0
         if along is not None and travelled <= along[0][-1]:
             delta_target = _pursuit(xi, along, travelled, p)
         z = _braking_controls(xi, p, delta_target, share)
         xi = np.asarray(step(xi, z), dtype=float).ravel()
-        if xi[3] <= U_STOPPED:
-            xi[3], xi[7] = max(xi[3], p.U_min), max(xi[7], 0.0)
         travelled += float(np.hypot(xi[0] - out[0, k], xi[1] - out[1, k]))
         out[:, k + 1] = xi
     return trajectory_from_states(np.linspace(0.0, n * dt, n + 1), out, p)

@@ -50,3 +50,13 @@ def test_braking_from_a_straight_line_is_full_braking():
     assert rear_load(plan) >= P.F_z_threshold
     assert plan.a_x.min() == pytest.approx(full, abs=0.1)
     assert plan.U[-1] < 1.0
+
+
+def test_a_braking_plan_comes_to_rest_and_stays_there():
+    """Below U_STOPPED the braking plan stops (the planning model is singular at standstill):
+    before, it held 0.47 m/s, and a truck the OCP had brought slowly up to a wall crept on
+    into it under the fallback."""
+    plan = braking_trajectory(PlanningState.first(0.0, 0.0, 0.0, 1.2), P, 3.0, path=None)
+    rest = plan.U <= 0.5
+    assert rest.any() and plan.U[-1] == pytest.approx(P.U_min)
+    assert np.ptp(plan.x[rest]) < 1e-9 and np.ptp(plan.y[rest]) < 1e-9
