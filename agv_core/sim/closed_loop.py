@@ -24,8 +24,9 @@ from agv_core.planning.planner import Planner
 from agv_core.planning.settings import PlannerSettings
 from agv_core.planning.solver_cache import SolverCache
 from agv_core.regions.processor import process
+from agv_core.regions.sequences import direction_score, shortest_paths
 from agv_core.regions.settings import RegionSettings
-from agv_core.regions.types import SafeRegion
+from agv_core.regions.types import RegionSequence, SafeRegion, SubRegion
 from agv_core.sensing.lidar import ObstacleSet, Scan, scan
 from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
@@ -40,6 +41,7 @@ Outcome = Literal["running", "reached", "collision", "lift_off", "timeout", "stu
 Mode = Literal["variable", "constant"]
 STOPPED_SPEED = 0.3
 SLOWER_SPEEDS = (0.75, 0.5, 0.3)
+POCKET_DEPTH_TOL = 5.0  # [m]: closed sub-regions this close to the deepest count as as deep
 
 
 _CACHES: dict[VehicleParams, SolverCache] = {}
@@ -84,6 +86,42 @@ def with_slower(region: SafeRegion, slower: SafeRegion, cap: int) -> SafeRegion:
         replace(sub, feasible=sub.feasible or sub.index in ends) for sub in region.sub_regions
     )
     return replace(region, sub_regions=subs, sequences=tuple(sequences))
+
+
+def _reach(sub: SubRegion, sensor: np.ndarray, toward: np.ndarray) -> float:
+    """How far a sub-region reaches from the sensor along the unit vector ``toward``."""
+    return float(np.max((sub.vertices - sensor) @ toward))
+
+
+def with_pocket(region: SafeRegion, goal: tuple[float, float], cap: int) -> SafeRegion:
+    """``region`` with a sequence into the closed sub-region (a triangle, bounded by a seen
+    obstacle) that reaches farthest towards the goal, ranked first, if it reaches farther
+    than the opening of every sequence offered (at most ``cap`` sequences in all).
+
+    A gap whose far side is closed by another obstacle within the range leads to no opening:
+    behind the first wall of a chicane the scan sees the second wall through the first gap, and
+    the second gap hides behind the first wall. The sequence into that pocket lets the OCP plan
+    to slow down in front of what it sees (its plan must end where the truck can stop before
+    the far side, ``planning.planner.far_lines``) instead of choosing among openings that
+    lead away. Of the closed sub-regions within POCKET_DEPTH_TOL of the deepest, the one
+    with the fewest sub-regions to it, then the largest, is taken.
+    """
+    if region.first is None:
+        return region
+    sensor = np.array(region.sensor[:2])
+    to_goal = np.asarray(goal, float) - sensor
+    toward = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
+    subs = region.sub_regions
+    bar = max((_reach(subs[q.opening], sensor, toward) for q in region.sequences), default=-np.inf)
+    paths = shortest_paths([sub.neighbours for sub in subs], region.first)
+    closed = {i: _reach(subs[i], sensor, toward) for i in paths if subs[i].kind != "opening"}
+    if not closed or max(closed.values()) <= bar:
+        return region
+    deep = [i for i, r in closed.items() if r >= max(closed.values()) - POCKET_DEPTH_TOL]
+    pocket = min(deep, key=lambda i: (len(paths[i]), -subs[i].area, i))
+    score = direction_score(subs[pocket].centroid - sensor, toward)
+    sequences = (RegionSequence(paths[pocket], score), *region.sequences)
+    return replace(region, sequences=sequences[:cap])
 
 
 def shared_cache(vehicle: VehicleParams) -> SolverCache:
@@ -245,7 +283,8 @@ class Simulation:
         sequences lead to openings feasible at U, it is also offered those feasible at 0.75,
         0.5 and 0.3 U that point better towards the goal (``with_slower``), ranked after them
         (the OCP's lift-off and envelope constraints then decide whether braking into one of
-        them works).
+        them works); and, first, the sequence into the closed sub-region that reaches farthest
+        towards the goal, if it reaches farther than all their openings (``with_pocket``).
         """
         goal = (self.goal.x, self.goal.y)
         previous = self.planner.previous
@@ -258,7 +297,7 @@ class Simulation:
                 break
             slower = process(sensed, self.region_settings, goal=goal, speed=U * f, accel=accel)
             region = with_slower(region, slower, self.region_settings.max_sequences)
-        return region
+        return with_pocket(region, goal, self.region_settings.max_sequences)
 
     def _plan(self, state: PlantState, region: SafeRegion) -> Plan:
         previous = self.planner.previous
@@ -275,9 +314,12 @@ class Simulation:
             initial = replace(initial, U_carry=self.scenario.start.speed, a_x_carry=0.0)
         sequences = [[region.sub_regions[i] for i in seq.indices] for seq in region.sequences]
         labels = [seq.indices for seq in region.sequences]
+        closed = [region.sub_regions[seq.opening].kind != "opening" for seq in region.sequences]
         # With no way on (no feasible opening) the rest of the previous plan leads nowhere: brake.
         safe = union_test(region.sub_regions) if sequences else _nowhere
-        return self.planner.plan(initial, sequences, self.goal, safe_region=safe, labels=labels)
+        return self.planner.plan(
+            initial, sequences, self.goal, safe_region=safe, labels=labels, closed=closed
+        )
 
     def _execute(self, plan: Plan, on_step: Callable[[PlantState], None] | None) -> None:
         t0 = self.t

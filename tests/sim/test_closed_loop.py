@@ -7,8 +7,13 @@ import numpy as np
 import pytest
 
 from agv_core.regions import RegionSettings, process
-from agv_core.sensing import scan
-from agv_core.sim.closed_loop import Simulation, vehicle_region_settings, with_slower
+from agv_core.sensing import ObstacleSet, scan
+from agv_core.sim.closed_loop import (
+    Simulation,
+    vehicle_region_settings,
+    with_pocket,
+    with_slower,
+)
 from agv_core.sim.scenario import load
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
@@ -148,3 +153,22 @@ def test_the_variable_speed_planner_is_also_offered_the_openings_it_must_slow_do
     fast, left, region = offered(0.0)
     assert region.sequences == fast.sequences
     assert not region.sub_regions[left.opening].feasible
+
+
+def test_behind_the_first_gap_of_the_chicane_the_pocket_is_offered_first():
+    """Scenario 2 at 9 s: the second wall is in range through the first gap and the second gap
+    hides behind the first wall, so no sequence through the gap ends in an opening; the
+    pocket between the walls is offered first, its end sub-region closed by the second wall."""
+    scenario = load(FIELDS / "paper_s2.toml")
+    pose = (404.6, 280.5, np.deg2rad(81.0))
+    settings = vehicle_region_settings(RegionSettings(), VehicleParams())
+    goal = (400.0, 750.0)  # the aim point one range beyond the target
+    obstacles = ObstacleSet.from_polygons(scenario.world().obstacles)
+    region = process(scan(pose, obstacles), settings, goal=goal, speed=20.0)
+    assert all(region.sub_regions[q.opening].vertices[:, 1].max() < 330.0
+               for q in region.sequences)  # fmt: skip
+    offered = with_pocket(region, goal, settings.max_sequences)
+    pocket = region.sub_regions[offered.sequences[0].opening]
+    assert pocket.kind == "triangle"
+    assert pocket.vertices[:, 1].max() > 360.0  # reaches the second wall (y = 370 - margin)
+    assert len(offered.sequences) <= settings.max_sequences
