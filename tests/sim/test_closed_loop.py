@@ -51,28 +51,6 @@ def test_scenario_1_constant_speed_stays_near_its_set_speed(scenario_1):
     assert np.max(np.abs(speed - sim.scenario.start.speed)) < 0.5
 
 
-def test_scenario_2_steering_alone_fails():
-    summary, _ = run("paper_s2", "constant")
-    assert summary["outcome"] != "reached"
-    assert summary["outcome"] in ("collision", "lift_off", "stuck", "timeout")
-
-
-def test_scenario_2_combined_control_slows_down_and_clears_the_chicane():
-    """Paper Fig. 14: the variable-speed truck slows to about 10 m/s, clears the field with
-    every tire loaded, and speeds up again afterwards."""
-    summary, sim = run("paper_s2", "variable")
-    assert summary["outcome"] == "reached"
-    assert summary["min_clearance_m"] > 0.0
-    assert summary["min_fz_n"] > 0.0
-    # Idle, the truck slows to 8.6 m/s; the solves are capped by wall time, and with both cores
-    # busy elsewhere more of them time out and the braking fallback takes it lower (4.6 m/s
-    # measured with two CPU burners running). Either way it slows well below 20 m/s.
-    assert 2.0 <= summary["min_speed_mps"] <= 15.0
-    speed, y = sim.trace.column("U"), sim.trace.column("y")
-    beyond = y > 400.0  # past the second wall (y = 370-378)
-    assert speed[beyond].max() > speed[beyond].min() + 5.0
-
-
 def test_the_dead_end_ends_in_an_outcome_without_hitting_the_wall():
     summary, sim = run("dead_end", "variable")
     assert summary["outcome"] == "stuck"

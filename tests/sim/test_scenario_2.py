@@ -1,11 +1,13 @@
-"""``agv simulate`` gives the same run on an idle machine and with every core busy elsewhere.
+"""Paper scenario 2 through ``agv simulate``: the paper's outcome (Fig. 14), and the same run on
+an idle machine and with every core busy elsewhere.
 
-Paper scenario 2 is the hardest shipped run for the planner (its steps near the chicane take the
+The scenario is the hardest shipped run for the planner (its steps near the chicane take the
 longest solves). It runs once as it is and once while three busy-loop processes compete for the
 machine's cores; with the default work budget the traces and summaries must be identical, apart
 from the wall-clock fields.
 """
 
+import csv
 import json
 import subprocess
 import sys
@@ -52,3 +54,26 @@ def test_a_loaded_machine_gives_the_same_trace_and_summary(runs, mode):
     assert {k: v for k, v in a.items() if k not in WALL_FIELDS} == {
         k: v for k, v in b.items() if k not in WALL_FIELDS
     }
+
+
+def column(folder: Path, mode: str, name: str) -> list[float]:
+    with (folder / mode / "trace.csv").open() as f:
+        return [float(row[name]) for row in csv.DictReader(f)]
+
+
+def test_steering_alone_collides_with_the_chicane(runs):
+    assert summary(runs[0], "constant")["outcome"] == "collision"
+
+
+def test_combined_control_plans_the_slow_down_and_clears_the_chicane(runs):
+    """The paper's variable-speed truck slows to about 10 m/s, clears the field with every tire
+    loaded, and speeds up again; here the OCP plans that slow-down itself (no fallback)."""
+    idle = runs[0]
+    s = summary(idle, "variable")
+    assert s["outcome"] == "reached"
+    assert s["fallbacks"] <= 1
+    assert 8.0 <= s["min_speed_mps"] <= 12.0
+    assert s["min_clearance_m"] > 0.0 and s["min_rear_fz_n"] > 1000.0
+    speed, y = column(idle, "variable", "U"), column(idle, "variable", "y")
+    beyond = [u for u, at in zip(speed, y, strict=True) if at > 400.0]  # past the second wall
+    assert max(beyond) > min(beyond) + 5.0
