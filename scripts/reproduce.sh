@@ -17,5 +17,6 @@ for s in ("paper_s1", "paper_s2"):
               f"t_end={d['sim_time_s']:.2f} U=[{d['min_speed_mps']:.2f}, {d['max_speed_mps']:.2f}] "
               f"min_rear_Fz={d['min_rear_fz_n']:.0f} clearance={d['min_clearance_m']:.2f} "
               f"wall={d['wall_time_s']:.1f} fallbacks={d['fallbacks']}/{d['replans']} "
-              f"solve p50/p95/max={d['solve_time_p50_s']:.3f}/{d['solve_time_p95_s']:.3f}/{d['solve_time_max_s']:.3f}")
+              f"solve p50/p95/max={d['solve_time_p50_s']:.3f}/{d['solve_time_p95_s']:.3f}/{d['solve_time_max_s']:.3f} "
+              f"work p50/p95/max={d['solve_work_p50_s']:.3f}/{d['solve_work_p95_s']:.3f}/{d['solve_work_max_s']:.3f}")
 PY
