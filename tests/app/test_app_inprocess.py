@@ -53,6 +53,17 @@ def test_moving_one_slider_leaves_every_other_setting_exact(app):
     assert after.U_threshold == before.U_threshold
 
 
+def test_the_readout_names_the_budget(app):
+    wait_for(lambda: "**budget** work" in app.panel.readout.content, what="the readout")
+    wall = PlannerApp(load(DEFAULT_SCENARIO), port=0, budget="wall")
+    try:
+        assert wall.runner.sim.planner.settings.budget == "wall"
+        wall.draw()
+        assert "**budget** wall" in wall.panel.readout.content
+    finally:
+        wall.server.stop()
+
+
 def test_a_drag_handler_call_moves_the_obstacle_in_the_world(app):
     before = app.runner.sim.world.obstacles[0].centroid
     gizmo = app.scene.obstacles[0][0]
