@@ -44,11 +44,20 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _serve(args: argparse.Namespace) -> int:
     from agv_core.sim.scenario import ScenarioError
+    from app.exposure import ServeError
     from app.server import serve
 
     try:
-        serve(args.scenario, args.host, args.port, args.mode, args.budget)
-    except ScenarioError as exc:
+        serve(
+            args.scenario,
+            args.host,
+            args.port,
+            args.mode,
+            args.budget,
+            tuple(args.allow_origin),
+            args.share,
+        )
+    except (ScenarioError, ServeError) as exc:
         print(f"agv serve: {exc}", file=sys.stderr)
         return 2
     return 0
@@ -124,7 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="start the web planner (live 3D scene, sliders, draggable obstacles)",
         description="Start the web planner on a scenario (default: the paper-like "
         "assets/scenarios/paper_s1.toml) and print its URL. Binds 127.0.0.1 unless --host says "
-        "otherwise.",
+        "otherwise; the planner has no authentication. What it exposes: docs/web.md. Exit "
+        "status 2 on bad input.",
     )
     srv.add_argument("scenario", type=Path, nargs="?", help="scenario file (TOML)")
     srv.add_argument(
@@ -140,6 +150,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="variable speed (the paper) or constant speed (the baseline)",
     )
     add_budget_argument(srv)
+    srv.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="ORIGIN",
+        help="also accept browser pages from ORIGIN (http://HOST:PORT), e.g. the name this "
+        "machine has on the network; repeatable (default: only the server's own address)",
+    )
+    srv.add_argument(
+        "--share",
+        action="store_true",
+        help="show viser's share button and let a tab open a public share URL (default: off)",
+    )
     srv.set_defaults(run=_serve)
     _add_bench(sub)
     return parser

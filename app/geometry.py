@@ -13,6 +13,19 @@ from agv_core.regions.types import SafeRegion
 from agv_core.sensing.lidar import Scan
 
 OBSTACLE_HEIGHT = 2.5
+GROUND_MARGIN = 300.0  # [m] the ground grid is this much wider than the start-goal span
+
+
+def ground(start: tuple[float, float], goal: tuple[float, float]) -> tuple[float, float, float]:
+    """Centre (x, y) and side of the square ground grid drawn under a field."""
+    (sx, sy), (gx, gy) = start, goal
+    side = max(abs(gx - sx), abs(gy - sy)) + GROUND_MARGIN
+    return (sx + gx) / 2, (sy + gy) / 2, side
+
+
+def on_ground(x: float, y: float, ground_square: tuple[float, float, float]) -> bool:
+    cx, cy, side = ground_square
+    return abs(x - cx) <= side / 2 and abs(y - cy) <= side / 2
 
 
 def prism(polygon: Polygon, origin: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:

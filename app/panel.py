@@ -1,27 +1,36 @@
 """The GUI: run controls, cost-weight sliders, field editing, a live readout and live plots.
 
-Callbacks only post changes to the runner (never touch the simulation) and catch every error
-into a notification, so no GUI action can stop the server.
+Callbacks only post changes to the runner (never touch the simulation). A value a browser sends
+is checked against what the server offers (the sliders' ranges, the dropdowns' options, the
+buttons' labels), never against the element's own properties; a value outside them is put back
+and refused. Every error becomes a notification for the tab whose action it was, so no GUI
+action can stop the server.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 import viser
 import viser.uplot
 
 from agv_core.planning.settings import PlannerSettings
+from app.catalogue import SCENARIOS
+from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import Runner, View
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "assets" / "scenarios"
+__all__ = ["SCENARIOS", "Panel", "readout"]
 PLOT_WINDOW_S = 30.0
 PLOT_HZ = 2.0  # plot updates a second (each sends the whole window)
 PLOT_EVERY = 5  # plot every 5th plant step (0.1 s)
+MODES = ("variable", "constant")
+RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
+SPEED_RANGE = (0.25, 4.0, 0.25)  # playback speed: low, high, step
+U_THRESHOLD_RANGE = (5.0, 29.0, 0.5)
 
 
 @dataclass(frozen=True)
@@ -47,7 +56,7 @@ WEIGHT_SLIDERS = (
 )
 
 
-def client_notifier(client: viser.ClientHandle) -> Callable[[str, str, str], None]:
+def client_notifier(client: viser.ClientHandle) -> Notify:
     """A notification function for one browser tab: (title, body, colour)."""
 
     def notify(title: str, body: str, colour: str) -> None:
@@ -56,46 +65,63 @@ def client_notifier(client: viser.ClientHandle) -> Callable[[str, str, str], Non
     return notify
 
 
-def guarded(notify: Callable[[str, str], None], action: Callable[..., None]) -> Callable[..., None]:
-    """Wrap a GUI callback so that any error becomes a notification."""
+def in_range(label: str, value: float, low: float, high: float) -> float:
+    """``value`` if it is a number within [low, high]; RefusedError otherwise."""
+    if isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high:
+        return float(value)
+    raise RefusedError("Value refused", f"{label}: {value!r} is not within {low:g}..{high:g}")
 
-    def run(*args) -> None:
-        try:
-            action(*args)
-        except Exception as exc:
-            notify("That did not work", f"{type(exc).__name__}: {exc}")
 
-    return run
+def one_of(label: str, value: object, offered: tuple[str, ...]) -> str:
+    """``value`` if it is one of ``offered``; RefusedError otherwise."""
+    if isinstance(value, str) and value in offered:
+        return value
+    raise RefusedError("Value refused", f"{label}: {str(value)[:60]!r} is not offered")
 
 
 class Panel:
     """Every GUI handle of the server."""
 
     def __init__(
-        self, server: viser.ViserServer, runner: Runner, actions: dict[str, Callable[..., None]]
+        self,
+        server: viser.ViserServer,
+        runner: Runner,
+        actions: dict[str, Callable[..., None]],
+        notifier: Notifier,
+        scenarios: tuple[str, ...],
+        current: str,
     ) -> None:
-        self.server, self.runner = server, runner
+        self.server, self.runner, self.notifier = server, runner, notifier
         self._showing = False
         gui = server.gui
-        notify = self.notify_all
         with gui.add_folder("Run"):
-            buttons = gui.add_button_group("", ("Play", "Pause", "Step", "Reset"))
-            buttons.on_click(guarded(notify, lambda e: self._run_button(e.target.value)))
-            self.mode = gui.add_dropdown(
-                "Mode", ("variable", "constant"), initial_value=runner.sim.mode
+            buttons = gui.add_button_group("", RUN_BUTTONS)
+            buttons.on_click(self._on(lambda n, e: self._run_button(e.target.value, n)))
+            self.mode = gui.add_dropdown("Mode", MODES, initial_value=runner.sim.mode)
+            self._checked(
+                self.mode,
+                lambda v: one_of("Mode", v, MODES),
+                lambda n, v: runner.reset(v, on_error=_as_error(n)),
             )
-            self.mode.on_update(guarded(notify, lambda _e: runner.reset(mode=self.mode.value)))
             self.follow = gui.add_checkbox("Follow truck", True)
-            self.speed = gui.add_slider("Playback speed", 0.25, 4.0, 0.25, 1.0)
-            self.speed.on_update(guarded(notify, lambda _e: runner.set_speed(self.speed.value)))
+            self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0)
+            self._checked(
+                self.speed,
+                lambda v: in_range("Playback speed", v, *SPEED_RANGE[:2]),
+                lambda _n, v: runner.set_speed(v),
+            )
         with gui.add_folder("Readout"):
             self.readout = gui.add_markdown("starting...")
         with gui.add_folder("Cost and speed threshold"):
-            self.U_threshold = gui.add_slider("U_threshold [m/s]", 5.0, 29.0, 0.5, 5.0)
+            self.U_threshold = gui.add_slider("U_threshold [m/s]", *U_THRESHOLD_RANGE, 5.0)
             self.U_threshold.value = _snapped(
                 runner.sim.planner.settings.U_threshold, self.U_threshold
             )
-            self.U_threshold.on_update(guarded(notify, lambda _e: self._settings_changed()))
+            self._checked(
+                self.U_threshold,
+                lambda v: in_range("U_threshold", v, *U_THRESHOLD_RANGE[:2]),
+                lambda n, _v: self._settings_changed(n),
+            )
             gui.add_markdown("Weights are set as log10 (e.g. -2 means 0.01).")
             self.weights: dict[str, viser.GuiSliderHandle] = {}
             for w in WEIGHT_SLIDERS:
@@ -103,33 +129,30 @@ class Panel:
                 handle = gui.add_slider(
                     f"log10 {w.label}", w.low, w.high, 0.1, _clamped_log(value, w)
                 )
-                handle.on_update(guarded(notify, lambda _e: self._settings_changed()))
+                self._checked(
+                    handle,
+                    lambda v, w=w: in_range(f"log10 {w.name}", v, w.low, w.high),
+                    lambda n, _v: self._settings_changed(n),
+                )
                 self.weights[w.name] = handle
         with gui.add_folder("Field"):
-            names = sorted(p.stem for p in SCENARIOS.glob("*.toml"))
-            current = runner.scenario.name if runner.scenario.name in names else None
-            self.scenario = gui.add_dropdown(
-                "Scenario", names or ("(none)",), initial_value=current or (names or ["(none)"])[0]
-            )
-            self.scenario.on_update(
-                guarded(notify, lambda _e: actions["choose"](self.scenario.value))
-            )
+            self._choosing, self.current, self._scenario_lock = False, current, threading.RLock()
+            self.scenario = gui.add_dropdown("Scenario", scenarios, initial_value=current)
+            self.scenario.on_update(self._on(lambda n, _e: self._chosen(actions["choose"], n)))
             upload = gui.add_upload_button("Upload scenario (.toml)", mime_type="*/*")
             upload.on_upload(
-                guarded(
-                    notify,
-                    lambda e: actions["upload"](
-                        upload.value.name, upload.value.content, client_notifier(e.client)
-                    ),
+                self._on(
+                    lambda n, _e: actions["upload"](upload.value.name, upload.value.content, n)
                 )
             )
+            self.upload = upload
             download = gui.add_button("Download field (.toml)")
-            download.on_click(guarded(notify, lambda e: actions["download"](e.client)))
+            download.on_click(self._on(lambda _n, e: actions["download"](e.client)))
             add = gui.add_button("Add obstacle")
-            add.on_click(guarded(notify, lambda _e: actions["add"]()))
+            add.on_click(self._on(lambda n, _e: actions["add"](n)))
             self.selected = gui.add_markdown("Selected obstacle: none (click one)")
             delete = gui.add_button("Delete selected obstacle")
-            delete.on_click(guarded(notify, lambda _e: actions["delete"]()))
+            delete.on_click(self._on(lambda n, _e: actions["delete"](n)))
         with gui.add_folder("Plots"):
             self.plot_speed = _plot(gui, "Speed", [("U [m/s]", "red")])
             self.plot_steer = _plot(gui, "Steering angle", [("delta_f [deg]", "blue")])
@@ -141,18 +164,64 @@ class Panel:
         self._plotted = (-1.0, -1)
 
     # -- callbacks ----------------------------------------------------------------------------
-    def notify_all(self, title: str, body: str) -> None:
-        for client in self.server.get_clients().values():
-            client.add_notification(title, body, color="red", auto_close_seconds=8.0)
+    def _on(self, action: Callable[[Notify, object], None]) -> Callable[[object], None]:
+        return guarded(self.notifier, action)
 
-    def _run_button(self, label: str) -> None:
-        actions = {
-            "Play": self.runner.play,
-            "Pause": self.runner.pause,
-            "Step": self.runner.step,
-            "Reset": self.runner.reset,
-        }
-        actions[label]()
+    def _checked(
+        self,
+        handle,
+        check: Callable[[object], object],
+        then: Callable[[Notify, object], None],
+    ) -> None:
+        """On an update of ``handle``: ``then(notify, value)`` with a value ``check`` accepts;
+        any other value is put back to the last accepted one and refused."""
+        accepted, putting_back, lock = [handle.value], [False], threading.RLock()
+
+        def update(notify: Notify, _event) -> None:
+            with lock:  # callbacks run on a thread pool; putting back calls this one again
+                if putting_back[0]:
+                    return
+                try:
+                    value = check(handle.value)
+                except RefusedError:
+                    putting_back[0] = True
+                    try:
+                        handle.value = accepted[0]
+                    finally:
+                        putting_back[0] = False
+                    raise
+                accepted[0] = value
+                then(notify, value)
+
+        handle.on_update(self._on(update))
+
+    def _run_button(self, label: object, notify: Notify) -> None:
+        label = one_of("Run", label, RUN_BUTTONS)
+        if label == "Reset":
+            self.runner.reset(on_error=_as_error(notify))
+            return
+        {"Play": self.runner.play, "Pause": self.runner.pause, "Step": self.runner.step}[label]()
+
+    def _chosen(self, choose: Callable[[str, Notify], None], notify: Notify) -> None:
+        """A scenario was picked; a value not offered puts the dropdown back."""
+        with self._scenario_lock:
+            if self._choosing:
+                return
+            try:
+                choose(self.scenario.value, notify)
+            except Exception:
+                self.offer_scenarios(tuple(self.scenario.options), self.current)
+                raise
+
+    def offer_scenarios(self, labels: tuple[str, ...], current: str) -> None:
+        """Show ``labels`` in the Scenario dropdown with ``current`` picked (picking nothing)."""
+        with self._scenario_lock:  # setting the value calls _chosen on this thread
+            self._choosing, self.current = True, current
+            try:
+                self.scenario.options = labels
+                self.scenario.value = current
+            finally:
+                self._choosing = False
 
     def planner_settings(self, base: PlannerSettings) -> PlannerSettings:
         """The settings the sliders show, on top of ``base``.
@@ -170,9 +239,9 @@ class Panel:
             U_threshold = base.U_threshold
         return replace(base, U_threshold=U_threshold, weights=replace(base.weights, **weights))
 
-    def _settings_changed(self) -> None:
+    def _settings_changed(self, notify: Notify) -> None:
         if not self._showing:
-            self.runner.change_settings(self.planner_settings)
+            self.runner.change_settings(self.planner_settings, _as_error(notify))
 
     def show_settings(self, settings: PlannerSettings) -> None:
         """Move the sliders to ``settings`` (after loading a scenario with its own).
@@ -205,6 +274,11 @@ class Panel:
             np.array([s.F_z_min[3] for s in h]),
             np.full(len(t), 1000.0),
         )
+
+
+def _as_error(notify: Notify) -> Callable[[str], None]:
+    """An ``on_error`` for the runner that notifies as ``notify`` does."""
+    return lambda message: notify("That did not work", message, "red")
 
 
 def _plot(gui, title: str, series: list[tuple[str, str]]):
@@ -260,6 +334,3 @@ def readout(view: View) -> str:
         state += " - **solving slower than real time**"
     lines.append(f"**outcome** {view.outcome} ({state})")
     return "  \n".join(lines)
-
-
-__all__ = ["Panel", "readout"]

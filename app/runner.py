@@ -1,11 +1,13 @@
 """The background simulation thread of the web planner and the snapshots it publishes.
 
 The runner owns the ``Simulation``. GUI callbacks never touch it: they ``post`` a change that the
-runner applies between cycles. The runner keeps about one replanning cycle of plant states ahead
+runner applies between cycles. A field edit is checked first: the field is always one the
+scenario loader accepts. The runner keeps about one replanning cycle of plant states ahead
 of what is shown; ``view(now)`` gives the display thread the truck's pose at the current display
 time (interpolated between plant steps) and the newest cycle's frame, so the scene keeps moving
 while the planner solves. Nothing that a posted change raises stops the thread: the error is
-reported through ``on_error`` and the run goes on.
+reported to the change's own ``on_error`` (the tab that asked for it) or the runner's, and the
+run goes on.
 """
 
 from __future__ import annotations
@@ -21,11 +23,12 @@ from dataclasses import dataclass, replace
 
 from agv_core.planning.settings import PlannerSettings
 from agv_core.sim.closed_loop import Frame, Simulation
-from agv_core.sim.scenario import Scenario
+from agv_core.sim.scenario import Scenario, dumps, parse
 from agv_core.vehicle.plant import PlantState
 from app.memory import release_freed_memory
 
 Change = Callable[[Simulation], None]
+OnError = Callable[[str], None]
 LOOKAHEAD_S = 0.5
 HISTORY_S = 30.0  # plant states kept for the live plots
 PATH_STEP_S = 0.1  # the driven path keeps a point this often
@@ -61,14 +64,14 @@ class Runner:
         mode: str = "variable",
         on_error: Callable[[str], None] | None = None,
     ) -> None:
-        self._queue: queue.Queue[Change] = queue.Queue()
+        self._queue: queue.Queue[tuple[Change, OnError | None]] = queue.Queue()
         self._lock = threading.Lock()
         self._on_error = on_error or (lambda message: None)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.playing = False
         self.speed = 1.0
-        self.original = self.scenario = scenario
+        self.scenario = scenario
         self.sim = Simulation(scenario, mode)
         self._restart_timeline()
 
@@ -82,9 +85,12 @@ class Runner:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
 
-    def post(self, change: Change) -> None:
-        """Apply ``change(sim)`` on the runner thread before its next cycle."""
-        self._queue.put(change)
+    def post(self, change: Change, on_error: OnError | None = None) -> None:
+        """Apply ``change(sim)`` on the runner thread before its next cycle.
+
+        An error it raises goes to ``on_error`` (default: the runner's).
+        """
+        self._queue.put((change, on_error))
 
     def _loop(self) -> None:
         trimmed = time.perf_counter()
@@ -101,17 +107,17 @@ class Runner:
     def _apply_changes(self) -> None:
         while True:
             try:
-                change = self._queue.get_nowait()
+                change, on_error = self._queue.get_nowait()
             except queue.Empty:
                 return
             try:
                 change(self.sim)
             except Exception as exc:  # a bad change is reported, never fatal
-                self._report(exc)
+                self._report(exc, on_error)
 
-    def _report(self, exc: BaseException) -> None:
+    def _report(self, exc: BaseException, on_error: OnError | None = None) -> None:
         traceback.print_exception(exc)
-        self._on_error(f"{type(exc).__name__}: {exc}")
+        (on_error or self._on_error)(f"{type(exc).__name__}: {exc}")
 
     def _wants_cycle(self) -> bool:
         if self.sim.outcome != "running":
@@ -253,33 +259,28 @@ class Runner:
             self._anchor(min(self._display_t(time.perf_counter()), self._buffer_end()))
             self.speed = speed
 
-    def reset(self, mode: str | None = None, play: bool = False) -> None:
-        """Start over on the current field (paused unless ``play``); keeps the GUI's settings.
-
-        If an edited obstacle covers the start, the field of the loaded scenario comes back.
-        """
+    def reset(
+        self, mode: str | None = None, play: bool = False, on_error: OnError | None = None
+    ) -> None:
+        """Start over on the current field (paused unless ``play``); keeps the GUI's settings."""
 
         def apply(sim: Simulation) -> None:
-            field = self.scenario
-            if field.start_blockers():
-                field = self.original
-                self._on_error("the start is blocked: the scenario's own field was restored")
-            self._replace_sim(Simulation(field, mode or sim.mode), sim.planner.settings)
+            self._replace_sim(Simulation(self.scenario, mode or sim.mode), sim.planner.settings)
             if play:
                 self.play()
 
-        self.post(apply)
+        self.post(apply, on_error)
 
-    def load(self, scenario: Scenario) -> None:
+    def load(self, scenario: Scenario, on_error: OnError | None = None) -> None:
         """Switch to another scenario (its own settings), paused at its start."""
 
         def apply(sim: Simulation) -> None:
             new = Simulation(scenario, sim.mode)
             with self._lock:
-                self.original = self.scenario = scenario
+                self.scenario = scenario
             self._replace_sim(new, None)
 
-        self.post(apply)
+        self.post(apply, on_error)
 
     def _replace_sim(self, new: Simulation, settings: PlannerSettings | None) -> None:
         if settings is not None:
@@ -291,13 +292,28 @@ class Runner:
             self._restart_timeline()
 
     def edit_field(self, edit: Callable[[Scenario], Scenario]) -> None:
-        """Change the obstacles (``edit`` maps the field to a new one); seen at the next scan."""
+        """Change the obstacles (``edit`` maps the field to a new one); seen at the next scan.
+
+        Raises ScenarioError, and changes nothing, when the scenario loader would refuse the
+        edited field (``loadable``); ``edit`` may raise to refuse, too.
+        """
         with self._lock:
-            self.scenario = edit(self.scenario)
-            world = self.scenario.world()
+            field = loadable(edit(self.scenario))
+            self.scenario = field
+            world = field.world()
         self.post(lambda sim: sim.set_world(world))
 
-    def change_settings(self, change: Callable[[PlannerSettings], PlannerSettings]) -> None:
+    def change_settings(
+        self,
+        change: Callable[[PlannerSettings], PlannerSettings],
+        on_error: OnError | None = None,
+    ) -> None:
         """Give the planner ``change(its settings)`` before the next cycle, read then: a load
         or reset queued before it is applied first."""
-        self.post(lambda sim: sim.set_planner_settings(change(sim.planner.settings)))
+        self.post(lambda sim: sim.set_planner_settings(change(sim.planner.settings)), on_error)
+
+
+def loadable(scenario: Scenario) -> Scenario:
+    """``scenario`` as the scenario loader reads it back from its file; ScenarioError if the
+    loader would refuse it (so Download always writes a file that loads)."""
+    return parse(dumps(scenario), "the edited field", scenario.name)

@@ -1,7 +1,9 @@
 """The 3D scene: truck, obstacles with drag gizmos, LIDAR rays, sub-regions, trajectories, goal.
 
 Built once per field; ``update(view)`` changes handles in place (``.points``, ``.position``,
-``.vertices``) and only touches what changed since the last call.
+``.vertices``) and only touches what changed since the last call. A gizmo's drop and a click
+report the obstacle as drawn; a drop the server refuses puts the gizmo back, and the refusal
+goes to the tab that dropped it.
 """
 
 from __future__ import annotations
@@ -13,8 +15,9 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
-from agv_core.sim.scenario import Scenario
+from agv_core.sim.scenario import Obstacle, Scenario
 from app import geometry as geo
+from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import View
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
@@ -30,8 +33,8 @@ TRAJECTORY_STYLE = {  # colour, width in pixels
     "failed": ((150, 150, 150), 1.0),
 }
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
-ObstacleMoved = Callable[[int, tuple[float, float], float], None]
-ObstacleClicked = Callable[[int], None]
+ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
+ObstacleClicked = Callable[[Obstacle, Notify], None]
 
 
 def truck_glb() -> bytes:
@@ -42,10 +45,14 @@ class Scene:
     """Owns every scene handle of the server (shared by all browser tabs)."""
 
     def __init__(
-        self, server: viser.ViserServer, on_moved: ObstacleMoved, on_clicked: ObstacleClicked
+        self,
+        server: viser.ViserServer,
+        on_moved: ObstacleMoved,
+        on_clicked: ObstacleClicked,
+        notifier: Notifier,
     ) -> None:
         self.server = server
-        self.on_moved, self.on_clicked = on_moved, on_clicked
+        self.on_moved, self.on_clicked, self.notifier = on_moved, on_clicked, notifier
         scene = server.scene
         self.truck = scene.add_glb("/truck", truck_glb())
         self.rays = self._lines("/lidar/rays", (200, 200, 200), 1.0)
@@ -70,6 +77,7 @@ class Scene:
         self.path = self._lines("/path", (20, 20, 20), 2.0)
         self.obstacles: list[tuple[viser.TransformControlsHandle, viser.MeshHandle]] = []
         self.origins: list[tuple[float, float]] = []
+        self.drawn: tuple[Obstacle, ...] = ()
         self.ground = None
         self.goal = None
         self._drawn_cycle = -1
@@ -95,9 +103,9 @@ class Scene:
                 gizmo.remove()
             self.obstacles = []
             self.origins = []
+            self.drawn = scenario.obstacles
             s, g = scenario.start, scenario.goal
-            centre = ((s.x + g.x) / 2, (s.y + g.y) / 2)
-            size = max(abs(g.x - s.x), abs(g.y - s.y)) + 300.0
+            cx, cy, size = geo.ground((s.x, s.y), (g.x, g.y))
             self.ground = scene.add_grid(
                 "/ground",
                 size,
@@ -105,7 +113,7 @@ class Scene:
                 plane="xy",
                 cell_size=10.0,
                 section_size=50.0,
-                position=(*centre, 0.0),
+                position=(cx, cy, 0.0),
             )
             self.goal = scene.add_line_segments(
                 "/goal/arrow",
@@ -122,10 +130,12 @@ class Scene:
                 opacity=0.35,
             )
             scene.add_label("/goal/label", "goal", position=(g.x, g.y, 3.0))
-            for i, polygon in enumerate(scenario.world().obstacles):
-                self._add_obstacle(i, polygon)
+            for i, (obstacle, polygon) in enumerate(
+                zip(scenario.obstacles, scenario.world().obstacles, strict=True)
+            ):
+                self._add_obstacle(i, obstacle, polygon)
 
-    def _add_obstacle(self, i: int, polygon) -> None:
+    def _add_obstacle(self, i: int, obstacle: Obstacle, polygon) -> None:
         c = polygon.centroid
         gizmo = self.server.scene.add_transform_controls(
             f"/obstacles/o{i}",
@@ -140,25 +150,35 @@ class Scene:
             f"/obstacles/o{i}/prism", vertices, faces, color=(110, 110, 120)
         )
         self.origins.append((c.x, c.y))
+        drawn = (gizmo, obstacle, (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5))
 
-        @gizmo.on_update
-        def _(event) -> None:
+        def dropped(_notify: Notify, event) -> None:
             if getattr(event, "phase", "end") == "end":
-                self.drop(i)
+                self._drop(*drawn)
 
-        @prism.on_click
-        def _(_event) -> None:
-            self.on_clicked(i)
-
+        gizmo.on_update(guarded(self.notifier, dropped))
+        prism.on_click(guarded(self.notifier, lambda notify, _e: self.on_clicked(obstacle, notify)))
         self.obstacles.append((gizmo, prism))
 
     def drop(self, i: int) -> None:
-        """Obstacle ``i``'s gizmo was let go: report its shift and turn since it was drawn."""
-        gizmo = self.obstacles[i][0]
+        """Obstacle ``i``'s gizmo was let go, as at the end of its drag."""
         x0, y0 = self.origins[i]
-        p = gizmo.position
-        yaw = vtf.SO3(np.asarray(gizmo.wxyz)).as_rpy_radians().yaw
-        self.on_moved(i, (float(p[0] - x0), float(p[1] - y0)), float(yaw))
+        self._drop(self.obstacles[i][0], self.drawn[i], (x0, y0, geo.OBSTACLE_HEIGHT + 0.5))
+
+    def _drop(self, gizmo, obstacle: Obstacle, origin: tuple[float, float, float]) -> None:
+        """Report the gizmo's shift and turn since it was drawn; put it back if that raises."""
+        try:
+            with np.errstate(all="ignore"):  # a client's pose can be anything: checked later
+                p = np.asarray(gizmo.position, dtype=float)
+                wxyz = np.asarray(gizmo.wxyz, dtype=float)
+                if wxyz.shape != (4,) or not abs(np.linalg.norm(wxyz) - 1.0) < 1e-3:
+                    raise RefusedError("Move refused", "the gizmo's turn is not a rotation")
+                yaw = float(vtf.SO3(wxyz).as_rpy_radians().yaw)
+                shift = (float(p[0] - origin[0]), float(p[1] - origin[1]))
+            self.on_moved(obstacle, shift, yaw)
+        except Exception:
+            gizmo.position, gizmo.wxyz = origin, (1.0, 0.0, 0.0, 0.0)
+            raise
 
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:

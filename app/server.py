@@ -1,14 +1,19 @@
 """The web planner: a viser server showing the live closed loop, with controls and editing.
 
 agv serve [SCENARIO.toml] [--host 127.0.0.1] [--port 8080] [--mode variable|constant]
+[--budget work|wall] [--allow-origin ORIGIN ...] [--share]
+
+What the server exposes, and to whom: docs/web.md, "What the server exposes".
 """
 
 from __future__ import annotations
 
 import math
+import re
+import sys
 import threading
 import time
-from collections.abc import Callable
+from collections import deque
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,13 +21,29 @@ import viser
 from shapely import affinity
 
 from agv_core.sim.scenario import Obstacle, Scenario, ScenarioError, dumps, load, parse
-from app.panel import SCENARIOS, Panel
+from app import geometry as geo
+from app.catalogue import SCENARIOS, Catalogue
+from app.exposure import (
+    MAX_UPLOAD_BYTES,
+    WILDCARD_HOSTS,
+    OriginPolicy,
+    UploadLimit,
+    accept_value_updates_only,
+    allowed_origin,
+    check_listen,
+    is_loopback,
+    refuse_share_requests,
+    start_viser,
+)
+from app.panel import Panel
+from app.refusal import Notify, RefusedError
 from app.runner import Runner
 from app.scene import Scene
 
 DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"
 UPDATE_HZ = 20.0
-Notify = Callable[[str, str, str], None]
+ERRORS_KEPT = 200  # the newest error messages kept in PlannerApp.errors
+ORIGINS_LOGGED = 32  # distinct refused origins printed on the console
 
 
 def moved(obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> Obstacle:
@@ -35,6 +56,32 @@ def moved(obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> Obstacl
     polygon = affinity.rotate(obstacle.polygon(), yaw, origin="centroid", use_radians=True)
     polygon = affinity.translate(polygon, *shift)
     return Obstacle(vertices=tuple((float(x), float(y)) for x, y in polygon.exterior.coords[:-1]))
+
+
+def moved_in(field: Scenario, obstacle: Obstacle, shift: tuple[float, float], yaw: float):
+    """``field`` with ``obstacle`` turned and shifted; RefusedError unless it stays on the ground.
+
+    (The runner then checks that the scenario loader accepts the new field.)
+    """
+    if not all(math.isfinite(v) for v in (*shift, yaw)):
+        raise RefusedError("Move refused", "the gizmo's pose is not a finite number")
+    if obstacle not in field.obstacles:
+        raise RefusedError(
+            "Move refused", "the field changed during the drag; drag the obstacle again"
+        )
+    c = obstacle.polygon().centroid
+    s, g = field.start, field.goal
+    square = geo.ground((s.x, s.y), (g.x, g.y))
+    if not geo.on_ground(c.x + shift[0], c.y + shift[1], square):
+        cx, cy, side = square
+        raise RefusedError(
+            "Move refused",
+            f"the obstacle would leave the ground (x {cx - side / 2:g}..{cx + side / 2:g} m, "
+            f"y {cy - side / 2:g}..{cy + side / 2:g} m)",
+        )
+    obstacles = list(field.obstacles)
+    obstacles[obstacles.index(obstacle)] = moved(obstacle, shift, yaw)
+    return replace(field, obstacles=tuple(obstacles))
 
 
 def chase_camera(
@@ -63,16 +110,24 @@ class PlannerApp:
         host: str = "127.0.0.1",
         port: int = 8080,
         budget: str | None = None,
+        allow_origins: tuple[str, ...] = (),
+        share: bool = False,
     ) -> None:
         self.budget = budget  # the command line's --budget: it overrides every scenario's
+        self.errors: deque[str] = deque(maxlen=ERRORS_KEPT)
+        self._origins_logged: set[str] = set()
+        self._last_draw_error = ""
+        check_listen(host, port)
+        policy = OriginPolicy(host, frozenset(allowed_origin(o) for o in allow_origins))
+        self.server = start_viser(host, port, policy, self._origin_refused)
+        self._guard(share)
+        self.catalogue = Catalogue()
+        label = self.catalogue.label_of(scenario) or self.catalogue.add_given(scenario)
         scenario = self._budgeted(scenario)
-        self.server = viser.ViserServer(host=host, port=port)
-        self.server.gui.configure_theme(show_share_button=False, control_width="large")
-        self.runner = Runner(scenario, mode, on_error=self._notify)
-        self.selected: int | None = None
-        self.errors: list[str] = []
+        self.runner = Runner(scenario, mode, on_error=self._report)
+        self.selected: Obstacle | None = None
         self.updates = 0
-        self.scene = Scene(self.server, self._moved, self._clicked)
+        self.scene = Scene(self.server, self._moved, self._clicked, self._notifier)
         self.panel = Panel(
             self.server,
             self.runner,
@@ -83,11 +138,22 @@ class PlannerApp:
                 "add": self.add_obstacle,
                 "delete": self.delete_obstacle,
             },
+            self._notifier,
+            self.catalogue.labels(),
+            label,
         )
         self.scene.show_field(scenario)
         self.server.on_client_connect(self._camera)
         self._stop = threading.Event()
         self._display = threading.Thread(target=self._draw_loop, name="agv-display", daemon=True)
+
+    def _guard(self, share: bool) -> None:
+        """The checks on what clients send (app/exposure.py)."""
+        self.server.gui.configure_theme(show_share_button=share, control_width="large")
+        if not share:
+            refuse_share_requests(self.server, self._share_refused)
+        self.uploads = UploadLimit(self.server, self._upload_refused)
+        accept_value_updates_only(self.server)
 
     @property
     def port(self) -> int:
@@ -110,8 +176,12 @@ class PlannerApp:
             start = time.perf_counter()
             try:
                 self.draw()
+                self._last_draw_error = ""
             except Exception as exc:  # drawing must never stop the loop
-                self._notify(f"drawing failed: {type(exc).__name__}: {exc}")
+                message = f"drawing failed: {type(exc).__name__}: {exc}"
+                if message != self._last_draw_error:  # once, not 20 times a second
+                    self._report(message)
+                self._last_draw_error = message
             self._stop.wait(max(0.0, period - (time.perf_counter() - start)))
 
     def draw(self) -> None:
@@ -129,59 +199,105 @@ class PlannerApp:
         s = self.runner.view().state
         chase_camera(client, s.front_x, s.front_y, s.psi)
 
-    def _notify(self, message: str) -> None:
-        """Log an error and show it in every browser tab."""
-        self.errors.append(message)
-        if hasattr(self, "panel"):
-            self.panel.notify_all("Planner", message)
+    # -- notifications ------------------------------------------------------------------------
+    def _notifier(self, client: viser.ClientHandle | None) -> Notify:
+        """Notifications for one tab (for every tab when ``client`` is None); errors (red) are
+        also kept in ``errors``."""
+
+        def notify(title: str, body: str, colour: str) -> None:
+            if colour == "red":
+                self.errors.append(f"{title}: {body}")
+            tabs = [client] if client is not None else self.server.get_clients().values()
+            for tab in tabs:
+                tab.add_notification(title, body, color=colour, auto_close_seconds=10.0)
+
+        return notify
+
+    def _report(self, message: str) -> None:
+        """An error no tab caused (the planner, the display): shown in every tab."""
+        self._notifier(None)("Planner", message, "red")
+
+    def _tab(self, client_id: int) -> Notify:
+        client = self.server.get_clients().get(client_id)
+        return self._notifier(client) if client is not None else lambda *_note: None
+
+    def _share_refused(self, client_id: int) -> None:
+        self._tab(client_id)(
+            "Share refused",
+            "share URLs are off; start the server with --share to allow them",
+            "red",
+        )
+
+    def _upload_refused(self, client_id: int, problem: str) -> None:
+        self._tab(client_id)("Upload refused", problem, "red")
+
+    def _origin_refused(self, origin: str) -> None:
+        if len(self._origins_logged) < ORIGINS_LOGGED and origin not in self._origins_logged:
+            self._origins_logged.add(origin)
+            print(
+                f"agv serve: refused a connection from Origin {origin[:100]!r} "
+                "(allow it with --allow-origin)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     # -- field edits --------------------------------------------------------------------------
-    def _moved(self, index: int, shift: tuple[float, float], yaw: float) -> None:
-        """A gizmo was dropped: obstacle ``index`` of the field drawn is shifted and turned."""
+    def _edit(self, title: str, edit) -> None:
+        """Apply a field edit; the loader's objection to the edited field becomes a refusal."""
+        try:
+            self.runner.edit_field(edit)
+        except ScenarioError as exc:
+            where = f"{exc.where}: " if exc.where else ""
+            raise RefusedError(title, f"{where}{exc.problem}") from None
 
-        def edit(field: Scenario) -> Scenario:
-            obstacles = list(field.obstacles)
-            obstacles[index] = moved(obstacles[index], shift, yaw)
-            return replace(field, obstacles=tuple(obstacles))
+    def _moved(self, obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> None:
+        """A gizmo was dropped: ``obstacle`` (as drawn) is turned and shifted, if allowed."""
+        self._edit("Move refused", lambda field: moved_in(field, obstacle, shift, yaw))
 
-        self.runner.edit_field(edit)
+    def _clicked(self, obstacle: Obstacle, _notify: Notify | None = None) -> None:
+        field = self.runner.scenario
+        if obstacle in field.obstacles:
+            self.selected = obstacle
+            self.panel.selected.content = f"Selected obstacle: {field.obstacles.index(obstacle)}"
 
-    def _clicked(self, index: int) -> None:
-        self.selected = index
-        self.panel.selected.content = f"Selected obstacle: {index}"
-
-    def add_obstacle(self) -> None:
+    def add_obstacle(self, _notify: Notify | None = None) -> None:
         s = self.runner.view().state
         x = s.front_x + 60.0 * math.cos(s.psi) + 15.0 * math.sin(s.psi)
         y = s.front_y + 60.0 * math.sin(s.psi) - 15.0 * math.cos(s.psi)
-        square = ((x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5))
-        self._rebuild(lambda obstacles: [*obstacles, Obstacle(vertices=square)])
+        square = Obstacle(vertices=((x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5)))
+        self._edit("Add refused", lambda f: replace(f, obstacles=(*f.obstacles, square)))
 
-    def delete_obstacle(self) -> None:
+    def delete_obstacle(self, _notify: Notify | None = None) -> None:
         if self.selected is None:
-            self._notify("click an obstacle first, then delete it")
-            return
-        index, self.selected = self.selected, None
+            raise RefusedError("Delete refused", "click an obstacle first, then delete it")
+        chosen, self.selected = self.selected, None
         self.panel.selected.content = "Selected obstacle: none (click one)"
-        self._rebuild(lambda obstacles: [o for i, o in enumerate(obstacles) if i != index])
-
-    def _rebuild(self, change) -> None:
-        """Change the obstacle list itself: the gizmos are redrawn for the new list."""
 
         def edit(field: Scenario) -> Scenario:
-            return replace(field, obstacles=tuple(change(list(field.obstacles))))
+            if chosen not in field.obstacles:
+                raise RefusedError(
+                    "Delete refused", "the selected obstacle has changed; click it again"
+                )
+            obstacles = list(field.obstacles)
+            obstacles.remove(chosen)
+            return replace(field, obstacles=tuple(obstacles))
 
-        self.runner.edit_field(edit)
+        self._edit("Delete refused", edit)
 
     # -- scenarios ----------------------------------------------------------------------------
-    def choose(self, name: str) -> None:
-        path = SCENARIOS / f"{name}.toml"
-        if path.exists() and name != self.runner.scenario.name:
-            self._load(load(path))
+    def choose(self, label: str, notify: Notify | None = None) -> None:
+        """Load the scenario offered as ``label``; RefusedError for anything not offered."""
+        if label == self.panel.current:
+            return
+        self._load(self.catalogue.get(label), label, notify)
 
     def upload(self, name: str, content: bytes, notify: Notify) -> bool:
-        """Load an uploaded scenario file; a bad one is refused with a notification."""
+        """Load and offer an uploaded scenario; a bad one is refused with a notification."""
         try:
+            if len(content) > MAX_UPLOAD_BYTES:
+                raise RefusedError(
+                    "Scenario refused", f"{name}: over the {MAX_UPLOAD_BYTES} byte limit"
+                )
             scenario = parse(content.decode("utf-8"), name, Path(name).stem)
         except UnicodeDecodeError:
             notify("Scenario refused", f"{name}: not a UTF-8 text file", "red")
@@ -189,34 +305,65 @@ class PlannerApp:
         except ScenarioError as exc:
             notify("Scenario refused", str(exc), "red")
             return False
-        self._load(scenario)
-        notify("Scenario loaded", scenario.name, "green")
+        except RefusedError as exc:
+            notify(exc.title, exc.problem, "red")
+            return False
+        label = self.catalogue.add_upload(scenario)
+        self._load(scenario, label, notify)
+        notify("Scenario loaded", label, "green")
         return True
 
     def download(self, client: viser.ClientHandle) -> None:
         scenario = self.runner.scenario
-        client.send_file_download(f"{scenario.name}.toml", dumps(scenario).encode("utf-8"))
+        stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario.name).strip("._") or "scenario"
+        client.send_file_download(f"{stem}.toml", dumps(scenario).encode("utf-8"))
 
     def _budgeted(self, scenario: Scenario) -> Scenario:
         return scenario if self.budget is None else scenario.with_planner(budget=self.budget)
 
-    def _load(self, scenario: Scenario) -> None:
+    def _load(self, scenario: Scenario, label: str, notify: Notify | None) -> None:
         scenario = self._budgeted(scenario)
         self.selected = None
-        self.runner.load(scenario)
+        on_error = None if notify is None else lambda m: notify("Load failed", m, "red")
+        self.runner.load(scenario, on_error)
         self.panel.show_settings(scenario.planner_settings())
+        self.panel.offer_scenarios(self.catalogue.labels(), label)
+
+
+def url(host: str, port: int) -> str:
+    """The address to open in a browser on this machine."""
+    if host in WILDCARD_HOSTS:
+        host = "::1" if host == "::" else "127.0.0.1"
+    return f"http://[{host}]:{port}" if ":" in host else f"http://{host}:{port}"
 
 
 def serve(
-    scenario_path: Path | None, host: str, port: int, mode: str, budget: str | None = None
+    scenario_path: Path | None,
+    host: str,
+    port: int,
+    mode: str,
+    budget: str | None = None,
+    allow_origins: tuple[str, ...] = (),
+    share: bool = False,
 ) -> None:
-    """Start the planner and block until interrupted."""
+    """Start the planner and block until interrupted; ServeError or ScenarioError for bad input."""
+    addresses = check_listen(host, port)
+    for origin in allow_origins:
+        allowed_origin(origin)
+    if not is_loopback(addresses):
+        print(
+            f"agv serve: warning: --host {host} is reachable from other machines and the planner "
+            "has no authentication: anyone who can reach the port can drive it and read its "
+            "scenarios (a browser elsewhere also needs --allow-origin http://NAME:PORT)",
+            file=sys.stderr,
+            flush=True,
+        )
     scenario = load(scenario_path or DEFAULT_SCENARIO)
-    app = PlannerApp(scenario, mode, host, port, budget)
+    app = PlannerApp(scenario, mode, host, port, budget, allow_origins, share)
     app.start()
     kind = app.runner.sim.planner.settings.budget
     print(
-        f"agv serve: {scenario.name} ({mode} speed, {kind} budget) at http://{host}:{app.port}",
+        f"agv serve: {scenario.name} ({mode} speed, {kind} budget) at {url(host, app.port)}",
         flush=True,
     )
     try:

@@ -102,7 +102,14 @@ def test_a_bad_upload_notifies_and_changes_nothing(app):
 
 
 def test_stepping_after_a_collision_does_not_crash(app):
-    state = app.runner.view().state
+    # Away from the start: a field whose obstacle touches the truck at its start is refused.
+    app.runner.play()
+    wait_for(lambda: app.runner.view().state.front_y > 130.0, 60, "the truck to drive 30 m")
+    app.runner.pause()
+    paused: list = []  # the plant's state once the runner is idle (it runs ahead of the view)
+    app.runner.post(lambda sim: paused.append(sim.plant.state))
+    wait_for(lambda: paused, what="the runner to pause")
+    state = paused[0]
     truck = (state.front_x, state.front_y)
     gizmo = app.scene.obstacles[0][0]
     x0, y0 = app.scene.origins[0]
