@@ -198,8 +198,8 @@ def refuse_share_requests(server: viser.ViserServer, refuse: Callable[[int], Non
 def accept_value_updates_only(server: viser.ViserServer) -> None:
     """Drop a client's GUI update that sets anything but an element's value.
 
-    The browser only ever sends values; viser would also let a client change an element's
-    options, range or label for every tab.
+    The browser only ever sends values; viser would set any attribute of the element's state
+    that a client names (``removed``, its callbacks, its properties) for every tab.
     """
     websock = server._websock_server
     original = server.gui._handle_gui_updates

@@ -56,15 +56,6 @@ WEIGHT_SLIDERS = (
 )
 
 
-def client_notifier(client: viser.ClientHandle) -> Notify:
-    """A notification function for one browser tab: (title, body, colour)."""
-
-    def notify(title: str, body: str, colour: str) -> None:
-        client.add_notification(title, body, color=colour, auto_close_seconds=10.0)
-
-    return notify
-
-
 def in_range(label: str, value: float, low: float, high: float) -> float:
     """``value`` if it is a number within [low, high]; RefusedError otherwise."""
     if isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high:

@@ -112,15 +112,21 @@ class PlannerApp:
         budget: str | None = None,
         allow_origins: tuple[str, ...] = (),
         share: bool = False,
+        upload_limit: int = MAX_UPLOAD_BYTES,
     ) -> None:
         self.budget = budget  # the command line's --budget: it overrides every scenario's
+        self.upload_limit = upload_limit
         self.errors: deque[str] = deque(maxlen=ERRORS_KEPT)
         self._origins_logged: set[str] = set()
         self._last_draw_error = ""
         check_listen(host, port)
         policy = OriginPolicy(host, frozenset(allowed_origin(o) for o in allow_origins))
         self.server = start_viser(host, port, policy, self._origin_refused)
-        self._guard(share)
+        try:
+            self._guard(share)
+        except Exception:  # an unguarded server must not stay up
+            self.server.stop()
+            raise
         self.catalogue = Catalogue()
         label = self.catalogue.label_of(scenario) or self.catalogue.add_given(scenario)
         scenario = self._budgeted(scenario)
@@ -152,7 +158,7 @@ class PlannerApp:
         self.server.gui.configure_theme(show_share_button=share, control_width="large")
         if not share:
             refuse_share_requests(self.server, self._share_refused)
-        self.uploads = UploadLimit(self.server, self._upload_refused)
+        self.uploads = UploadLimit(self.server, self._upload_refused, self.upload_limit)
         accept_value_updates_only(self.server)
 
     @property
@@ -294,9 +300,9 @@ class PlannerApp:
     def upload(self, name: str, content: bytes, notify: Notify) -> bool:
         """Load and offer an uploaded scenario; a bad one is refused with a notification."""
         try:
-            if len(content) > MAX_UPLOAD_BYTES:
+            if len(content) > self.upload_limit:
                 raise RefusedError(
-                    "Scenario refused", f"{name}: over the {MAX_UPLOAD_BYTES} byte limit"
+                    "Scenario refused", f"{name}: over the {self.upload_limit} byte upload limit"
                 )
             scenario = parse(content.decode("utf-8"), name, Path(name).stem)
         except UnicodeDecodeError:

@@ -92,7 +92,7 @@ def main() -> None:
     result["rss_growth"] = result["rss_end_mb"] / result["rss_start_mb"] - 1.0
     for key, value in result.items():
         print(f"{key:<20}{value:12.3f}" if isinstance(value, float) else f"{key:<20}{value:>12}")
-    for error in errors[:10]:
+    for error in list(errors)[:10]:
         print("error:", error)
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")

@@ -107,16 +107,12 @@ def test_an_uploaded_scenario_is_offered_shown_and_can_be_picked_again(app, tabs
 
 def test_a_gui_update_of_anything_but_a_value_is_dropped(app, tabs):
     first, _ = tabs
-    before = app.panel.scenario.options
-    first.send(
-        "GuiUpdateMessage",
-        uuid=first.gui_uuid("Scenario"),
-        updates={"options": ["../../etc/passwd"], "value": "../../etc/passwd"},
-    )
-    first.click("Delete selected obstacle")  # handled after the update
-    first.notified("Delete refused")
-    assert app.panel.scenario.options == before
-    assert app.panel.scenario.value == "paper_s1"
+    dropdown = first.gui_uuid("Scenario")
+    for updates in ({"removed": True}, {"update_cb": []}, {"props": None, "value": "x"}):
+        first.send("GuiUpdateMessage", uuid=dropdown, updates=updates)
+    first.set_value("Scenario", "paper_s2")  # the dropdown still works
+    wait_for(lambda: app.runner.sim.scenario.name == "paper_s2", what="paper_s2 to load")
+    assert app.panel.scenario.options == app.catalogue.labels()
 
 
 def test_slider_dropdown_and_button_values_outside_what_is_offered_are_refused(app, tabs):

@@ -4,18 +4,32 @@ Software WebGL renders a few frames a second, so the page is small and every wai
 condition, never a fixed sleep.
 """
 
+import http.server
 import io
+import threading
 import time
 from urllib.parse import urlparse
 
 import matplotlib.image
 import numpy as np
 import pytest
+import viser
 from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
+from app.catalogue import SCENARIOS
 from app.headless import launch, next_frames, open_planner
 from app.server import DEFAULT_SCENARIO, PlannerApp
+
+# Small, because under software WebGL the page takes seconds per MB to send a file (the
+# documented limit is tested over a websocket in tests/app/test_exposure.py).
+UPLOAD_LIMIT = 64 * 1024
+UPLOAD = "Upload scenario (.toml)"
+OPEN_WEBSOCKET = """([port, protocol]) => new Promise(done => {
+  const ws = new WebSocket(`ws://127.0.0.1:${port}`, [protocol]);
+  ws.onopen = () => { done('open'); ws.close(); };
+  ws.onerror = () => done('refused');
+})"""
 
 SCENE_NODES = (
     "/truck",
@@ -61,7 +75,7 @@ def wait_for(condition, timeout: float = 60.0, what: str = "condition") -> None:
 
 @pytest.fixture(scope="module")
 def session():
-    app = PlannerApp(load(DEFAULT_SCENARIO), port=0)
+    app = PlannerApp(load(DEFAULT_SCENARIO), port=0, upload_limit=UPLOAD_LIMIT)
     app.start()
     app.runner.step()
     wait_for(lambda: app.runner.view().cycle >= 1, 120, "the first replan")
@@ -149,6 +163,76 @@ def test_a_screenshot_is_not_blank(session):
     canvas = image[:, : int(image.shape[1] * 0.5), :3]
     assert canvas.std() > 0.02
     assert len(np.unique((canvas * 32).astype(int).reshape(-1, 3), axis=0)) > 20
+
+
+class OtherSite(http.server.BaseHTTPRequestHandler):
+    """Another web page served on this machine (any local app or dev server)."""
+
+    def do_GET(self) -> None:
+        body = b"<html><body>another site</body></html>"
+        self.send_response(200)
+        self.send_header("Content-Type", "text/html")
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, *args) -> None:
+        pass
+
+
+@pytest.fixture
+def other_site():
+    site = http.server.ThreadingHTTPServer(("127.0.0.1", 0), OtherSite)
+    threading.Thread(target=site.serve_forever, daemon=True).start()
+    yield f"http://127.0.0.1:{site.server_port}"
+    site.shutdown()
+    site.server_close()
+
+
+def test_a_page_of_another_site_cannot_open_the_planners_websocket(session, other_site, capfd):
+    app, page, _ = session
+    protocol = f"viser-v{viser.__version__}"
+    assert page.evaluate(OPEN_WEBSOCKET, [app.port, protocol]) == "open"  # the planner's page
+    other = page.context.browser.new_page(viewport={"width": 320, "height": 200})
+    other.goto(other_site)
+    assert other.evaluate(OPEN_WEBSOCKET, [app.port, protocol]) == "refused"
+    other.close()
+    assert f"refused a connection from Origin '{other_site}'" in capfd.readouterr().err
+
+
+def test_an_upload_over_the_limit_is_refused_and_the_button_works_again(session, tmp_path):
+    app, page, _ = session
+    before = app.runner.scenario
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (UPLOAD_LIMIT + 1))
+    page.set_input_files("input[type=file]", str(big))
+    page.get_by_text("Upload refused").wait_for(timeout=60000)
+    assert page.get_by_text("big.toml has").count() == 1  # the reason, in this tab
+    assert page.get_by_role("button", name=UPLOAD).is_enabled()
+    assert page.get_by_text("File uploaded successfully").count() == 0
+    assert app.runner.scenario is before
+
+
+def pick(page, label: str) -> None:
+    """Pick ``label`` in the Scenario dropdown with the mouse."""
+    page.get_by_label("Scenario", exact=True).click()
+    page.get_by_role("option", name=label, exact=True).click()
+
+
+def test_an_uploaded_scenario_is_shown_in_the_dropdown_and_can_be_picked_again(session, tmp_path):
+    app, page, _ = session
+    mine = tmp_path / "mine.toml"
+    mine.write_text((SCENARIOS / "paper_s2.toml").read_text().replace("paper_s2", "mine"))
+    page.set_input_files("input[type=file]", str(mine))
+    wait_for(lambda: app.runner.sim.scenario.name == "mine", what="the upload to load")
+    dropdown = page.get_by_label("Scenario", exact=True)
+    wait_for(lambda: dropdown.input_value() == "mine", what="the dropdown to show it")
+    pick(page, "paper_s2")
+    wait_for(lambda: app.runner.sim.scenario.name == "paper_s2", what="paper_s2 to load")
+    pick(page, "mine")
+    wait_for(lambda: app.runner.sim.scenario.name == "mine", what="the upload to load again")
+    pick(page, "paper_s1")
+    wait_for(lambda: app.runner.sim.scenario.name == "paper_s1", what="paper_s1 to load")
 
 
 def test_no_request_leaves_localhost(session):
