@@ -236,7 +236,7 @@ class UploadLimit:
     on_refused: Callable[[int, str], None]
     max_bytes: int = MAX_UPLOAD_BYTES
     max_parts: int = MAX_UPLOAD_PARTS
-    _uploads: dict[int, _Transfer] = field(default_factory=dict)
+    _uploads: dict[int, _Transfer] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         gui, websock = self.server.gui, self.server._websock_server
