@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+from typing import NoReturn
 
+from agv_core.interrupts import install as install_interrupts
 from agv_core.planning.budget import BUDGETS
+from app.sweep.command import OneLineParser
 
 
 def _demo(_args: argparse.Namespace) -> int:
@@ -19,18 +23,25 @@ def _demo(_args: argparse.Namespace) -> int:
 
 def _simulate(args: argparse.Namespace) -> int:
     from agv_core.sim.scenario import ScenarioError, load
-    from app.simulate import simulate
 
     try:
         scenario = load(args.scenario)
     except ScenarioError as exc:
         print(f"agv simulate: {exc}", file=sys.stderr)
         return 2
+    from app.simulate import OutputError, check_out, simulate  # CasADi, once the input is good
+
+    try:
+        check_out(args.out)
+    except OutputError as exc:
+        print(f"agv simulate: --out: {exc}", file=sys.stderr)
+        return 2
     if args.budget is not None:
         scenario = scenario.with_planner(budget=args.budget)
     modes = ["variable", "constant"] if args.mode == "both" else [args.mode]
+    bar = not args.quiet and sys.stderr.isatty()
     try:
-        summaries = simulate(scenario, modes, args.out)
+        summaries = simulate(scenario, modes, args.out, bar=bar, report=not args.quiet)
     except OSError as exc:
         print(f"agv simulate: cannot write results: {exc}", file=sys.stderr)
         return 2
@@ -70,7 +81,7 @@ def _bench_fields(args: argparse.Namespace) -> int:
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
-    from app.sweep.command import OneLineParser, add_arguments
+    from app.sweep.command import add_arguments
 
     bench = sub.add_parser("bench", help="benchmarks over many runs (see docs/benchmark.md)")
     kinds = bench.add_subparsers(dest="bench", required=True, parser_class=OneLineParser)
@@ -99,12 +110,22 @@ def add_budget_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("agv-mpc")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="agv",
         description="MPC planner with combined speed and steering control for an autonomous truck.",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"agv {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     demo = sub.add_parser(
         "demo",
         help="drive the 14-DoF plant through the paper's manoeuvres and compare with the paper",
@@ -125,7 +146,18 @@ def build_parser() -> argparse.ArgumentParser:
         default="both",
         help="variable speed (the paper), constant speed (the baseline) or both",
     )
-    sim.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
+    sim.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out"),
+        help="output folder (default: out); an earlier run's results in it are replaced",
+    )
+    sim.add_argument(
+        "--quiet",
+        action="store_true",
+        help="nothing on stderr but errors (by default a progress bar on a terminal and one "
+        "line per mode when it ends)",
+    )
     add_budget_argument(sim)
     sim.set_defaults(run=_simulate)
     srv = sub.add_parser(
@@ -168,13 +200,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _exit_now(status: int) -> NoReturn:
+    """Exit without the interpreter's teardown (over a second for CasADi's and SciPy's modules):
+    every ``finally`` has run by now, so the results on disk are whole."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Ctrl-C or SIGTERM stops it: exit 130 with one line."""
     args = build_parser().parse_args(argv)
+    install_interrupts()
     try:
         return args.run(args)
     except KeyboardInterrupt:
-        print("agv: interrupted", file=sys.stderr)
-        return 130
+        print(f"agv {args.command}: interrupted", file=sys.stderr)
+        _exit_now(130)
     except Exception as exc:  # an internal error: say so in one line, exit 1
         print(f"agv: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1

@@ -32,6 +32,7 @@ import websockets.asyncio.server
 from viser import _messages as messages
 
 MAX_UPLOAD_BYTES = 2 * 1024 * 1024  # a scenario file is a few kB
+MAX_UPLOADS_IN_PROGRESS_BYTES = 4 * MAX_UPLOAD_BYTES  # all tabs together: 8 MiB
 MAX_UPLOAD_PARTS = 64  # the browser sends 512 KiB parts: 4 for the largest upload allowed
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024  # one websocket message from a client (viser allows 50 MB)
 MAX_FILENAME_CHARS = 255
@@ -226,8 +227,9 @@ class _Transfer:
 class UploadLimit:
     """Refuses uploads over ``max_bytes`` before their parts are kept.
 
-    An upload declares its size first: one over the limit is refused at once and none of its
-    parts is buffered. Each tab has one upload at a time (a new one drops the one before), and a
+    An upload declares its size first: one over the limit, or one that would take the uploads
+    in progress of all tabs together past ``max_total_bytes``, is refused at once and none of
+    its parts is buffered. Each tab has one upload at a time (a new one drops the one before), and a
     part that would take it past its declared size or the limit ends it. ``on_refused(client_id,
     problem)`` tells the uploader; the browser's own progress notice is closed.
     """
@@ -236,6 +238,7 @@ class UploadLimit:
     on_refused: Callable[[int, str], None]
     max_bytes: int = MAX_UPLOAD_BYTES
     max_parts: int = MAX_UPLOAD_PARTS
+    max_total_bytes: int = MAX_UPLOADS_IN_PROGRESS_BYTES
     _uploads: dict[int, _Transfer] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -249,7 +252,7 @@ class UploadLimit:
         websock.register_handler(messages.FileTransferPart, self._part)
         websock.on_client_disconnect(lambda connection: self._forget(connection.client_id))
 
-    def _problem(self, message: messages.FileTransferStartUpload) -> str | None:
+    def _problem(self, client_id: int, message: messages.FileTransferStartUpload) -> str | None:
         name, size, parts = message.filename, message.size_bytes, message.part_count
         if not isinstance(name, str) or len(name) > MAX_FILENAME_CHARS:
             return f"the file name is longer than {MAX_FILENAME_CHARS} characters"
@@ -260,10 +263,16 @@ class UploadLimit:
         fewest = 0 if size == 0 else 1
         if not isinstance(parts, int) or not fewest <= parts <= self.max_parts:
             return f"{name}: the upload is split into {parts!r} parts ({fewest}..{self.max_parts})"
+        others = sum(u.declared for c, u in self._uploads.items() if c != client_id)
+        if others + size > self.max_total_bytes:
+            return (
+                f"{name}: other tabs' uploads in progress hold {_mib(others)} of the "
+                f"{_mib(self.max_total_bytes)} the server takes at once; try again shortly"
+            )
         return None
 
     def _start(self, client_id: int, message: messages.FileTransferStartUpload) -> None:
-        problem = self._problem(message)
+        problem = self._problem(client_id, message)
         if problem is not None:
             self._refuse(client_id, message.source_component_uuid, message.transfer_uuid, problem)
             return

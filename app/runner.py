@@ -136,6 +136,9 @@ class Runner:
         states: list[PlantState] = []
         try:
             frame = self.sim.cycle(on_step=states.append)
+        except KeyboardInterrupt:  # Ctrl-C arrived during a solve: the server is stopping
+            self._stop.set()
+            return
         except Exception as exc:  # the planner never raises; anything else is reported
             self._report(exc)
             with self._lock:

@@ -6,41 +6,46 @@ the cheapest successful plan for t_exec, and a fallback keeps the truck going wh
 See docs/planner.md.
 """
 
-from agv_core.planning.collocation import HPMesh, LGRRule, lgr_nodes, lgr_weights
-from agv_core.planning.executor import ProcessExecutor, SerialExecutor
-from agv_core.planning.halfplanes import ConvexRegion, HalfPlaneRegion, SafeRegionTest, union_test
-from agv_core.planning.ocp import MultiPhaseOCP, OCPBounds, OCPParameters, OCPShape
-from agv_core.planning.plan import Candidate, Commands, Goal, Plan, PlanningState, Trajectory
-from agv_core.planning.planner import Planner, choose
-from agv_core.planning.settings import PlannerSettings, Weights, horizon_floor
-from agv_core.planning.solver_cache import SolverCache, SolverKey
+import importlib
+from typing import Any
 
-__all__ = [
-    "Candidate",
-    "Commands",
-    "ConvexRegion",
-    "Goal",
-    "HPMesh",
-    "HalfPlaneRegion",
-    "LGRRule",
-    "MultiPhaseOCP",
-    "OCPBounds",
-    "OCPParameters",
-    "OCPShape",
-    "Plan",
-    "Planner",
-    "PlannerSettings",
-    "PlanningState",
-    "ProcessExecutor",
-    "SafeRegionTest",
-    "SerialExecutor",
-    "SolverCache",
-    "SolverKey",
-    "Trajectory",
-    "Weights",
-    "choose",
-    "horizon_floor",
-    "lgr_nodes",
-    "lgr_weights",
-    "union_test",
-]
+# Each public name and its module, imported on first use: reading a scenario file must not
+# wait for CasADi and SciPy.
+_HOMES = {
+    "Candidate": "agv_core.planning.plan",
+    "Commands": "agv_core.planning.plan",
+    "ConvexRegion": "agv_core.planning.halfplanes",
+    "Goal": "agv_core.planning.plan",
+    "HPMesh": "agv_core.planning.collocation",
+    "HalfPlaneRegion": "agv_core.planning.halfplanes",
+    "LGRRule": "agv_core.planning.collocation",
+    "MultiPhaseOCP": "agv_core.planning.ocp",
+    "OCPBounds": "agv_core.planning.ocp",
+    "OCPParameters": "agv_core.planning.ocp",
+    "OCPShape": "agv_core.planning.ocp",
+    "Plan": "agv_core.planning.plan",
+    "Planner": "agv_core.planning.planner",
+    "PlannerSettings": "agv_core.planning.settings",
+    "PlanningState": "agv_core.planning.plan",
+    "ProcessExecutor": "agv_core.planning.executor",
+    "SafeRegionTest": "agv_core.planning.halfplanes",
+    "SerialExecutor": "agv_core.planning.executor",
+    "SolverCache": "agv_core.planning.solver_cache",
+    "SolverKey": "agv_core.planning.solver_cache",
+    "Trajectory": "agv_core.planning.plan",
+    "Weights": "agv_core.planning.settings",
+    "choose": "agv_core.planning.planner",
+    "horizon_floor": "agv_core.planning.settings",
+    "lgr_nodes": "agv_core.planning.collocation",
+    "lgr_weights": "agv_core.planning.collocation",
+    "union_test": "agv_core.planning.halfplanes",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_HOMES[name]), name)
+
+
+__all__ = sorted(_HOMES)

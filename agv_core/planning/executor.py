@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from agv_core.interrupts import raise_if_requested
 from agv_core.planning.budget import StepBudget, WorkBudget
 from agv_core.planning.solver_cache import SolverCache, SolverKey
 from agv_core.vehicle.params import VehicleParams
@@ -44,7 +45,8 @@ class SolveResult:
 
 
 def run_job(cache: SolverCache, job: SolveJob) -> SolveResult:
-    """Solve one OCP; an exception becomes a result with status "Error: ..."."""
+    """Solve one OCP; an exception becomes a result with status "Error: ...", a Ctrl-C during
+    the solve a KeyboardInterrupt."""
     builds = cache.builds
     t0 = time.perf_counter()
     try:
@@ -53,8 +55,10 @@ def run_job(cache: SolverCache, job: SolveJob) -> SolveResult:
         out = solver(**job.args)
         elapsed = time.perf_counter() - t0
         stats = solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        raise_if_requested(status)
         return SolveResult(
-            str(stats.get("return_status", "unknown")),
+            status,
             int(stats.get("iter_count", 0)),
             elapsed,
             np.asarray(out["x"]).ravel(),

@@ -21,6 +21,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from agv_core.sim.limits import LIMITS
 from agv_core.sim.scenario import (
     U_THRESHOLD_MARGIN,
     Goal,
@@ -108,6 +109,13 @@ class FieldSpec:
         return round(self.density * self.area / 1000.0)
 
     @property
+    def time_limit(self) -> float:
+        """The scenario's ``max_time`` [s]: time_factor x corridor_length / start_speed +
+        time_extra, rounded to 0.1 s, at least 1 s."""
+        t = self.time_factor * self.corridor_length / self.start_speed + self.time_extra
+        return max(round(t, 1), 1.0)
+
+    @property
     def name(self) -> str:
         return f"field_s{self.seed}_{self.index:04d}_v{self.start_speed:g}"
 
@@ -133,8 +141,36 @@ def _check_spec(s: FieldSpec) -> None:
             raise FieldSpecError(name, f"must be >= 0, got {getattr(s, name)!r}")
     if s.size_max < s.size_min:
         raise FieldSpecError("size_max", f"must be >= size_min ({s.size_min}), got {s.size_max}")
+    _check_limits(s)
     _check_room(s)
     _check_overrides(s)
+
+
+def _check_limits(s: FieldSpec) -> None:
+    """The bounds every scenario file has (``agv_core.sim.limits``), checked before drawing."""
+    if s.start_speed > LIMITS.speed:
+        raise FieldSpecError(
+            "start_speed",
+            f"must be <= {LIMITS.speed:g} m/s (the truck's U_max), got {s.start_speed:g}",
+        )
+    for name in ("corridor_length", "corridor_width"):
+        if getattr(s, name) > LIMITS.coordinate:
+            raise FieldSpecError(
+                name, f"must be <= {LIMITS.coordinate:g} m, got {getattr(s, name):g}"
+            )
+    for name in ("size_max", "goal_tolerance"):
+        if getattr(s, name) > LIMITS.length:
+            raise FieldSpecError(name, f"must be <= {LIMITS.length:g} m, got {getattr(s, name):g}")
+    if s.obstacle_count > LIMITS.obstacles:
+        raise FieldSpecError(
+            "density",
+            f"gives {s.obstacle_count} obstacles, more than a scenario holds ({LIMITS.obstacles})",
+        )
+    if s.time_limit > LIMITS.max_time:
+        raise FieldSpecError(
+            "time_factor",
+            f"gives a time limit of {s.time_limit:g} s, more than {LIMITS.max_time:g} s",
+        )
 
 
 def _check_overrides(s: FieldSpec) -> None:
@@ -250,15 +286,13 @@ def _planner(spec: FieldSpec) -> tuple[tuple[str, float | int | bool], ...]:
 
 
 def _scenario(spec: FieldSpec, obstacles: tuple[Obstacle, ...]) -> Scenario:
-    max_time = spec.time_factor * spec.corridor_length / spec.start_speed + spec.time_extra
-    max_time = round(max_time, 1)
     return Scenario(
         name=spec.name,
         start=Start(0.0, 0.0, 0.0, float(spec.start_speed)),
         goal=Goal(float(spec.corridor_length), 0.0, 0.0, float(spec.goal_tolerance)),
         obstacles=obstacles,
         planner=_planner(spec),
-        max_time=max(max_time, 1.0),
+        max_time=spec.time_limit,
     )
 
 

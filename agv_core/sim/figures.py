@@ -5,11 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import Trace
@@ -31,10 +28,10 @@ def draw_field(ax, scenario: Scenario) -> None:
 
 
 def write_figures(
-    scenario: Scenario, traces: Mapping[str, Trace], out: Path, threshold: float
+    scenario: Scenario, traces: Mapping[str, Trace], path: Path, threshold: float
 ) -> Path:
-    """One PNG with four panels; every mode in ``traces`` is overlaid. Returns its path."""
-    fig = plt.figure(figsize=(12, 7))
+    """One PNG at ``path`` with four panels; every mode in ``traces`` is overlaid."""
+    fig = Figure(figsize=(12, 7))
     grid = fig.add_gridspec(3, 2, width_ratios=(1, 1.6))
     field = fig.add_subplot(grid[:, 0])
     speed, steer, loads = (fig.add_subplot(grid[i, 1]) for i in range(3))
@@ -56,7 +53,5 @@ def write_figures(
     speed.legend(fontsize=8)
     fig.suptitle(scenario.name)
     fig.tight_layout()
-    path = out / "figures.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=110, format="png")
     return path

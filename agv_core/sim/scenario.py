@@ -8,6 +8,7 @@ equal scenario.
 from __future__ import annotations
 
 import math
+import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -18,10 +19,11 @@ import tomli_w
 from shapely.geometry import Polygon
 
 from agv_core.planning.budget import BUDGETS
-from agv_core.planning.settings import INTEGER_FIELDS, PlannerSettings, Weights
+from agv_core.planning.settings import PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams
 from agv_core.sensing.obstacles import circle, polygon
+from agv_core.sim.limits import INTEGER_LIMITS, LIMITS
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.params import VehicleParams
 
@@ -171,6 +173,7 @@ class _Reader:
         key: str,
         default: float | None = None,
         *,
+        bound: float,
         positive: bool = False,
         non_negative: bool = False,
     ) -> float:
@@ -178,12 +181,14 @@ class _Reader:
             if default is None:
                 raise self.fail(key, "missing")
             return default
-        return _number(self.table[key], self.fail, key, positive, non_negative)
+        return _number(self.table[key], self.fail, key, bound, positive, non_negative)
 
     def string(self, key: str, default: str) -> str:
         value = self.table.get(key, default)
         if not isinstance(value, str) or not value:
             raise self.fail(key, f"must be a non-empty string, got {value!r}")
+        if len(value) > LIMITS.name_chars:
+            raise self.fail(key, f"longer than {LIMITS.name_chars} characters ({len(value)})")
         return value
 
     def sub(self, key: str, *, required: bool) -> _Reader | None:
@@ -198,13 +203,21 @@ class _Reader:
 
 
 def _number(
-    value: Any, fail, key: str, positive: bool = False, non_negative: bool = False
+    value: Any,
+    fail,
+    key: str,
+    bound: float,
+    positive: bool = False,
+    non_negative: bool = False,
 ) -> float:
+    """A finite number with ``|value| <= bound`` (an int is compared before it becomes a float)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise fail(key, f"must be a number, got {type(value).__name__} {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
+        raise fail(key, f"must be a number, got {type(value).__name__} {_short(value)}")
+    if isinstance(value, float) and not math.isfinite(value):
         raise fail(key, f"must be finite, got {value}")
+    if not -bound <= value <= bound:
+        raise fail(key, f"must be within +-{bound:g}, got {_short(value)}")
+    value = float(value)
     if positive and value <= 0:
         raise fail(key, f"must be > 0, got {value}")
     if non_negative and value < 0:
@@ -212,10 +225,19 @@ def _number(
     return value
 
 
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to a length an error line can carry."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
+        return f"an integer of {len(str(abs(value)))} digits"
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
 def _point(value: Any, fail, key: str) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
-        raise fail(key, f"must be a pair [x, y], got {value!r}")
-    return (_number(value[0], fail, key), _number(value[1], fail, key))
+        raise fail(key, f"must be a pair [x, y], got {_short(value)}")
+    bound = LIMITS.coordinate
+    return (_number(value[0], fail, key, bound), _number(value[1], fail, key, bound))
 
 
 def _obstacle(source: str, index: int, table: Any) -> Obstacle:
@@ -230,6 +252,8 @@ def _obstacle(source: str, index: int, table: Any) -> Obstacle:
         vertices = table["polygon"]
         if not isinstance(vertices, list):
             raise r.fail("polygon", "must be a list of [x, y] points")
+        if len(vertices) > LIMITS.vertices:
+            raise r.fail("polygon", f"more than {LIMITS.vertices} vertices ({len(vertices)})")
         obstacle = Obstacle(vertices=tuple(_point(v, r.fail, "polygon") for v in vertices))
     else:
         c = r.sub("circle", required=True)
@@ -238,7 +262,7 @@ def _obstacle(source: str, index: int, table: Any) -> Obstacle:
             raise c.fail("center", "missing")
         obstacle = Obstacle(
             center=_point(c.table["center"], c.fail, "center"),
-            radius=c.number("radius", positive=True),
+            radius=c.number("radius", bound=LIMITS.length, positive=True),
         )
     try:
         obstacle.polygon()
@@ -263,48 +287,31 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
         elif key in ("warm_start", "warm_start_duals"):
             if not isinstance(value, bool):
                 raise reader.fail(key, f"must be true or false, got {value!r}")
+        elif key in INTEGER_LIMITS:
+            value = _number(value, reader.fail, key, INTEGER_LIMITS[key])
+            if value != int(value):
+                raise reader.fail(key, f"must be an integer, got {value}")
+            value = int(value)
         else:
-            value = _number(value, reader.fail, key)
-            if key in (*INTEGER_FIELDS, "max_sequences"):
-                if value != int(value):
-                    raise reader.fail(key, f"must be an integer, got {value}")
-                value = int(value)
+            value = _number(value, reader.fail, key, LIMITS.planner_value)
         out.append((key, value))
     return tuple(sorted(out))
 
 
 def parse(text: str, source: str = "<scenario>", default_name: str = "scenario") -> Scenario:
-    """Parse and validate a scenario from TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "", f"not valid TOML: {exc}") from None
+    """Parse and validate a scenario from TOML text (bounds: ``agv_core.sim.limits``)."""
+    data = _toml(text, source)
     root = _Reader(source, data, "")
     root.allow({"name", "start", "goal", "obstacles", "lidar", "planner", "sim"})
-    s = root.sub("start", required=True)
-    s.allow({"x", "y", "heading_deg", "speed"})
-    start = Start(
-        s.number("x"), s.number("y"), s.number("heading_deg"), s.number("speed", non_negative=True)
-    )
-    g = root.sub("goal", required=True)
-    g.allow({"x", "y", "approach_deg", "tolerance"})
-    goal = Goal(
-        g.number("x"),
-        g.number("y"),
-        g.number("approach_deg", 90.0),
-        g.number("tolerance", 5.0, positive=True),
-    )
-    raw_obstacles = data.get("obstacles", [])
-    if not isinstance(raw_obstacles, list):
-        raise ScenarioError(source, "obstacles", "must be an array of tables ([[obstacles]])")
-    obstacles = tuple(_obstacle(source, i, o) for i, o in enumerate(raw_obstacles))
+    start, goal = _start(root.sub("start", required=True)), _goal(root.sub("goal", required=True))
+    obstacles = _obstacles(source, data.get("obstacles", []))
     lidar = _lidar(root.sub("lidar", required=False))
     planner = _planner(root.sub("planner", required=False))
     sim = root.sub("sim", required=False)
     max_time = 60.0
     if sim is not None:
         sim.allow({"max_time"})
-        max_time = sim.number("max_time", 60.0, positive=True)
+        max_time = sim.number("max_time", 60.0, bound=LIMITS.max_time, positive=True)
     scenario = Scenario(
         root.string("name", default_name), start, goal, obstacles, lidar, planner, max_time
     )
@@ -313,18 +320,103 @@ def parse(text: str, source: str = "<scenario>", default_name: str = "scenario")
     return scenario
 
 
+def _toml(text: str, source: str) -> dict[str, Any]:
+    size = len(text.encode("utf-8", errors="replace"))
+    if size > LIMITS.file_bytes:
+        raise ScenarioError(source, "", f"larger than {LIMITS.file_bytes} bytes ({size})")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "", f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(source, "", f"nested deeper than {LIMITS.nesting} levels") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit
+        raise ScenarioError(source, "", f"not a usable TOML value: {exc}") from None
+    path = _too_deep(data)
+    if path is not None:
+        raise ScenarioError(source, path, f"nested deeper than {LIMITS.nesting} levels")
+    return data
+
+
+def _too_deep(data: dict[str, Any]) -> str | None:
+    """The dotted path of the first value nested deeper than the limit, else None."""
+    stack: list[tuple[Any, str, int]] = [(data, "", 0)]
+    while stack:
+        value, path, depth = stack.pop()
+        if depth > LIMITS.nesting:
+            return path
+        if isinstance(value, Mapping):
+            stack.extend(
+                (v, f"{path}.{k}" if path else str(k), depth + 1) for k, v in value.items()
+            )
+        elif isinstance(value, list):
+            stack.extend((v, f"{path}[{i}]", depth + 1) for i, v in enumerate(value))
+    return None
+
+
+def _start(s: _Reader) -> Start:
+    s.allow({"x", "y", "heading_deg", "speed"})
+    U_max = LIMITS.speed
+    raw = s.table.get("speed")
+    if isinstance(raw, (int, float)) and not isinstance(raw, bool) and raw > U_max:
+        raise s.fail("speed", f"must be <= {U_max:g} m/s (the truck's U_max), got {_short(raw)}")
+    speed = s.number("speed", bound=U_max, non_negative=True)
+    return Start(
+        s.number("x", bound=LIMITS.coordinate),
+        s.number("y", bound=LIMITS.coordinate),
+        s.number("heading_deg", bound=LIMITS.angle_deg),
+        speed,
+    )
+
+
+def _goal(g: _Reader) -> Goal:
+    g.allow({"x", "y", "approach_deg", "tolerance"})
+    return Goal(
+        g.number("x", bound=LIMITS.coordinate),
+        g.number("y", bound=LIMITS.coordinate),
+        g.number("approach_deg", 90.0, bound=LIMITS.angle_deg),
+        g.number("tolerance", 5.0, bound=LIMITS.length, positive=True),
+    )
+
+
+def _obstacles(source: str, raw: Any) -> tuple[Obstacle, ...]:
+    if not isinstance(raw, list):
+        raise ScenarioError(source, "obstacles", "must be an array of tables ([[obstacles]])")
+    if len(raw) > LIMITS.obstacles:
+        raise ScenarioError(source, "obstacles", f"more than {LIMITS.obstacles} ({len(raw)})")
+    vertices = sum(
+        len(o["polygon"])
+        if isinstance(o, Mapping) and isinstance(o.get("polygon"), list)
+        else CIRCLE_SIDES
+        for o in raw
+    )
+    if vertices > LIMITS.total_vertices:
+        raise ScenarioError(
+            source, "obstacles", f"more than {LIMITS.total_vertices} vertices in all ({vertices})"
+        )
+    return tuple(_obstacle(source, i, o) for i, o in enumerate(raw))
+
+
 def _lidar(reader: _Reader | None) -> LidarParams:
     if reader is None:
         return LidarParams()
     reader.allow({"range", "resolution_deg", "fov_deg"})
-    values = {
-        k: reader.number(k, getattr(LidarParams(), k))
-        for k in ("range", "resolution_deg", "fov_deg")
-    }
+    default = LidarParams()
+    values = (
+        reader.number("range", default.range, bound=LIMITS.lidar_range),
+        reader.number("resolution_deg", default.resolution_deg, bound=LIMITS.angle_deg),
+        reader.number("fov_deg", default.fov_deg, bound=LIMITS.angle_deg),
+    )
     try:
-        return LidarParams(**values)
+        lidar = LidarParams(*values)
     except ValueError as exc:
         raise ScenarioError(reader.source, "lidar", str(exc)) from None
+    if lidar.n_rays > LIMITS.lidar_rays:
+        raise reader.fail(
+            "resolution_deg",
+            f"gives {lidar.n_rays} rays over {lidar.fov_deg:g} deg, more than {LIMITS.lidar_rays}",
+        )
+    return lidar
 
 
 def _check_settings(scenario: Scenario, source: str) -> None:
@@ -342,15 +434,30 @@ def _check_placement(scenario: Scenario, source: str) -> None:
     inside = scenario.world().contains_point(scenario.goal.x, scenario.goal.y)
     if inside:
         raise ScenarioError(source, "goal", f"the goal lies inside obstacles[{inside[0]}]")
+    start, goal = scenario.start, scenario.goal
+    distance = math.hypot(goal.x - start.x, goal.y - start.y)
+    if distance <= goal.tolerance:
+        raise ScenarioError(
+            source,
+            "goal",
+            f"{distance:.3g} m from the start, within its tolerance ({goal.tolerance:g} m): "
+            "the run would end before it starts",
+        )
 
 
 def load(path: str | Path) -> Scenario:
     """Read and validate a scenario file (the name defaults to the file's stem)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        if not stat.S_ISREG(path.stat().st_mode):
+            raise ScenarioError(str(path), "", "not a regular file")
+        with path.open("rb") as file:
+            raw = file.read(LIMITS.file_bytes + 1)
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(str(path), "", f"cannot read: {exc}") from None
+    if len(raw) > LIMITS.file_bytes:
+        raise ScenarioError(str(path), "", f"larger than {LIMITS.file_bytes} bytes")
     return parse(text, str(path), path.stem)
 
 

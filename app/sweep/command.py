@@ -11,12 +11,16 @@ from typing import TYPE_CHECKING
 
 from agv_core.planning.budget import BUDGETS
 from agv_core.sim.fields import FieldSpec, FieldSpecError
+from agv_core.sim.limits import LIMITS
 
 if TYPE_CHECKING:
     from app.sweep.engine import SweepConfig
 
 PROG = "agv bench fields"
 MODES = ("variable", "constant")
+MAX_WORKERS = 64
+MAX_FIELDS = 100_000
+CLUSTER_INSTALL = "pip install -e '.[cluster]' (in a checkout) or pip install 'agv-mpc[cluster]'"
 # FieldSpec field -> (option, help); the defaults come from FieldSpec.
 GENERATOR_OPTIONS = {
     "corridor_length": ("--length", "corridor length [m]"),
@@ -38,7 +42,7 @@ class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (no usage) and exit 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: {message}\n")
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -105,6 +109,10 @@ def parse_speeds(text: str) -> tuple[float, ...]:
             raise ArgumentError(f"--speeds: not a number: {item.strip()!r}") from None
         if not math.isfinite(speed) or speed <= 0:
             raise ArgumentError(f"--speeds: speeds must be > 0 m/s, got {item.strip()}")
+        if speed > LIMITS.speed:
+            raise ArgumentError(
+                f"--speeds: at most {LIMITS.speed:g} m/s (the truck's U_max), got {item.strip()}"
+            )
         speeds.append(speed)
     if len(set(speeds)) != len(speeds):
         raise ArgumentError(f"--speeds: a speed is listed twice: {text}")
@@ -155,10 +163,16 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
     """The sweep the arguments ask for; raises ArgumentError naming a bad one."""
     if args.n < 1:
         raise ArgumentError(f"--n: must be a positive number of fields, got {args.n}")
+    if args.n > MAX_FIELDS:
+        raise ArgumentError(f"--n: at most {MAX_FIELDS} fields, got {args.n}")
     if args.seed < 0:
         raise ArgumentError(f"--seed: must be >= 0, got {args.seed}")
     if args.workers < 1:
         raise ArgumentError(f"--workers: must be at least 1, got {args.workers}")
+    if args.workers > MAX_WORKERS:
+        raise ArgumentError(f"--workers: at most {MAX_WORKERS}, got {args.workers}")
+    if args.scheduler is not None:
+        _require_cluster_extra()
     speeds, modes = parse_speeds(args.speeds), parse_modes(args.modes)
     base = generator_spec(args)
     from app.sweep.engine import SweepConfig  # the simulator's imports, once the arguments are good
@@ -174,6 +188,15 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
         base=base,
         progress=not args.no_progress,
     )
+
+
+def _require_cluster_extra() -> None:
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise ArgumentError(
+            f"--scheduler: needs dask and distributed, which are not installed: {CLUSTER_INSTALL}"
+        ) from None
 
 
 def _terminated(signum: int, _frame: object) -> None:

@@ -6,10 +6,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
 from app.sweep.stats import GroupStats
 
@@ -18,7 +15,8 @@ COLOURS = {"variable": "tab:blue", "constant": "tab:orange"}
 
 def plot_success_rate(groups: Sequence[GroupStats], path: Path) -> None:
     """Success rate per mode against start speed, with 95 % Wilson intervals as error bars."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig = Figure(figsize=(6.4, 4.2))
+    ax = fig.subplots()
     for mode in dict.fromkeys(g.mode for g in groups):
         mine = [g for g in groups if g.mode == mode and g.runs]
         if not mine:
@@ -39,14 +37,14 @@ def plot_success_rate(groups: Sequence[GroupStats], path: Path) -> None:
     ax.set_title("Success rate with 95 % Wilson intervals")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_time_ratio(
     rows: Sequence[Mapping[str, Any]], modes: Sequence[str], speeds: Sequence[float], path: Path
 ) -> None:
     """Box plots of time to goal over straight-line time, per start speed and mode."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig = Figure(figsize=(6.4, 4.2))
+    ax = fig.subplots()
     speeds = sorted(speeds)
     width = 0.8 / max(len(modes), 1)
     for k, mode in enumerate(modes):
@@ -74,4 +72,3 @@ def plot_time_ratio(
     ax.set_title("Time-to-goal ratio of the runs that reached the goal")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)

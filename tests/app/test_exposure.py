@@ -239,6 +239,34 @@ def test_an_upload_split_into_too_many_parts_is_refused(app, tabs):
     assert app.uploads._buffers == {}
 
 
+def test_uploads_in_progress_over_all_tabs_are_bounded(app):
+    own = f"http://127.0.0.1:{app.port}"
+    tabs = [Wire(app.port, own) for _ in range(5)]
+    try:
+        for i, tab in enumerate(tabs):
+            tab.join()
+            tab.send(  # declared, parts never sent: the server would hold 2 MiB for each
+                "FileTransferStartUpload",
+                source_component_uuid=tab.gui_uuid(UPLOAD),
+                transfer_uuid=f"t-slow-{i}",
+                filename=f"slow{i}.toml",
+                mime_type="",
+                part_count=4,
+                size_bytes=2 * MiB,
+            )
+        body = tabs[4].notified("Upload refused")
+        assert "slow4.toml" in body and "8.0 MiB" in body
+        held = sum(u.declared for u in app.uploads._uploads.values())
+        assert held == 8 * MiB and len(app.uploads._buffers) == 4
+        tabs[0].close()  # a tab that leaves frees its share
+        wait_for(lambda: len(app.uploads._buffers) == 3, what="the closed tab's upload to go")
+        tabs[4].upload(UPLOAD, "late.toml", b"# not a scenario\n")
+        assert "late.toml" in tabs[4].notified("Scenario refused")
+    finally:
+        for tab in tabs[1:]:
+            tab.close()
+
+
 def test_a_message_larger_than_any_upload_part_closes_the_connection(app):
     tab = Wire(app.port)
     tab.join()

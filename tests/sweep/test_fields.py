@@ -50,7 +50,7 @@ def test_obstacles_stay_in_the_corridor_and_off_the_start_and_goal(spec):
 
 
 @settings(max_examples=40, deadline=None)
-@given(specs, st.sampled_from([7.0, 10.0, 18.0, 30.0]))
+@given(specs, st.sampled_from([7.0, 10.0, 18.0, 29.0]))
 def test_the_same_seed_gives_the_same_field_at_every_speed(spec, other_speed):
     first, again = make_field(spec), make_field(replace(spec))
     assert sc.dumps(first) == sc.dumps(again)
