@@ -24,13 +24,19 @@ class ScenarioLimits:
     angle_deg: float = 3600.0  # |heading|, |approach|
     speed: float = VehicleParams().U_max  # the start speed
     length: float = 1.0e4  # a circle's radius, the goal's tolerance
-    obstacles: int = 5000
+    obstacles: int = 2000
     vertices: int = 1000  # of one polygon
-    total_vertices: int = 100_000
+    total_vertices: int = 50_000
     lidar_range: float = 1000.0
     lidar_rays: int = 7201  # 0.05 deg over the full circle
+    # rays x vertices in all: a scan pairs each edge with the rays across it, so a fine LIDAR
+    # over a field of many long edges costs their product (1e7: about a second per scan)
+    lidar_work: float = 1.0e7
     max_time: float = 3600.0
-    planner_value: float = 1.0e6  # |any number in [planner]|
+    planner_value: float = 1.0e6  # |any other number in [planner]|
+    solve_cap: float = 60.0  # solve_time_cap, warm_solve_time_cap, step_time_cap
+    horizon: float = 100.0  # T_p_min, T_p_max
+    t_exec: float = 10.0
     mesh: int = 20  # intervals and degree of a phase's mesh
     mesh_nodes: int = 400  # max_total_nodes
     phases: int = 20  # max_phases
@@ -52,4 +58,14 @@ INTEGER_LIMITS = {
     "max_lines": LIMITS.lines,
     "samples": LIMITS.samples,
     "max_sequences": LIMITS.sequences,
+}
+
+# [planner] times and the limit that bounds each [s]
+TIME_LIMITS = {
+    "solve_time_cap": LIMITS.solve_cap,
+    "warm_solve_time_cap": LIMITS.solve_cap,
+    "step_time_cap": LIMITS.solve_cap,
+    "T_p_min": LIMITS.horizon,
+    "T_p_max": LIMITS.horizon,
+    "t_exec": LIMITS.t_exec,
 }

@@ -12,6 +12,7 @@ import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +24,7 @@ from agv_core.planning.settings import PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams
 from agv_core.sensing.obstacles import circle, polygon
-from agv_core.sim.limits import INTEGER_LIMITS, LIMITS
+from agv_core.sim.limits import INTEGER_LIMITS, LIMITS, TIME_LIMITS
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.params import VehicleParams
 
@@ -93,6 +94,11 @@ class Obstacle:
     radius: float | None = None
 
     def polygon(self) -> Polygon:
+        """The obstacle's validated polygon (built once)."""
+        return self._shape
+
+    @cached_property
+    def _shape(self) -> Polygon:
         if self.vertices is not None:
             return polygon(self.vertices)
         return circle(self.center, self.radius, n=CIRCLE_SIDES)
@@ -293,7 +299,7 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
                 raise reader.fail(key, f"must be an integer, got {value}")
             value = int(value)
         else:
-            value = _number(value, reader.fail, key, LIMITS.planner_value)
+            value = _number(value, reader.fail, key, TIME_LIMITS.get(key, LIMITS.planner_value))
         out.append((key, value))
     return tuple(sorted(out))
 
@@ -315,9 +321,26 @@ def parse(text: str, source: str = "<scenario>", default_name: str = "scenario")
     scenario = Scenario(
         root.string("name", default_name), start, goal, obstacles, lidar, planner, max_time
     )
+    _check_scan_work(scenario, source)
     _check_settings(scenario, source)
     _check_placement(scenario, source)
     return scenario
+
+
+def _vertex_count(obstacle: Obstacle) -> int:
+    return len(obstacle.vertices) if obstacle.vertices is not None else CIRCLE_SIDES
+
+
+def _check_scan_work(scenario: Scenario, source: str) -> None:
+    vertices = sum(_vertex_count(o) for o in scenario.obstacles)
+    rays = scenario.lidar.n_rays
+    if rays * vertices > LIMITS.lidar_work:
+        raise ScenarioError(
+            source,
+            "lidar",
+            f"{rays} rays over {vertices} obstacle vertices: more than {LIMITS.lidar_work:.0e} "
+            "ray-vertex pairs per scan (fewer rays or simpler obstacles)",
+        )
 
 
 def _toml(text: str, source: str) -> dict[str, Any]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
@@ -32,21 +33,24 @@ class World:
     obstacles: tuple[Polygon, ...] = ()
 
     def __post_init__(self) -> None:
-        shapely.prepare(list(self.obstacles))
+        shapes = np.empty(len(self.obstacles), dtype=object)
+        shapes[:] = self.obstacles
+        shapely.prepare(shapes)
+        object.__setattr__(self, "_shapes", shapes)
 
     def colliding(self, body: Polygon) -> tuple[int, ...]:
         """Indices of the obstacles the polygon ``body`` touches."""
-        return tuple(i for i, o in enumerate(self.obstacles) if o.intersects(body))
+        return tuple(int(i) for i in np.flatnonzero(shapely.intersects(self._shapes, body)))
 
     def clearance(self, body: Polygon) -> float:
         """Distance from ``body`` to the nearest obstacle [m] (inf without obstacles)."""
         if not self.obstacles:
             return math.inf
-        return float(min(o.distance(body) for o in self.obstacles))
+        return float(shapely.distance(self._shapes, body).min())
 
     def contains_point(self, x: float, y: float) -> tuple[int, ...]:
         point = shapely.Point(x, y)
-        return tuple(i for i, o in enumerate(self.obstacles) if o.covers(point))
+        return tuple(int(i) for i in np.flatnonzero(shapely.covers(self._shapes, point)))
 
     def replace_obstacle(self, index: int, polygon: Polygon) -> World:
         obstacles = list(self.obstacles)

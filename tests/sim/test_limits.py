@@ -50,6 +50,8 @@ def _refused(text: str) -> sc.ScenarioError:
         ("w_t = 0.1", "intervals = 1000000", "planner.intervals"),
         ("w_t = 0.1", f"degree = {BIG_INT}", "planner.degree"),
         ("w_t = 0.1", "max_sequences = 100000", "planner.max_sequences"),
+        ("w_t = 0.1", "solve_time_cap = 1e5", "planner.solve_time_cap"),
+        ("w_t = 0.1", "t_exec = 1000.0", "planner.t_exec"),
         ('name = "demo"', f'name = "{"x" * 1000}"', "name"),
     ],
 )
@@ -112,6 +114,16 @@ def test_too_many_vertices_in_all_are_refused():
     rows = [f"[[obstacles]]\npolygon = [{big}]"] * n
     error = _refused(GOOD + "\n".join(rows) + "\n")
     assert error.where == "obstacles" and "vertices in all" in error.problem
+
+
+def test_a_fine_lidar_over_many_vertices_is_refused():
+    # 0.05 deg over 360 deg: 7200 rays; 45 circles of 32 sides beside the 2 obstacles of GOOD
+    fine = GOOD.replace("range = 90.0", "range = 90.0\nresolution_deg = 0.05\nfov_deg = 360.0")
+    vertices = 4 + 32 + 45 * 32
+    assert 7200 * vertices > LIMITS.lidar_work
+    error = _refused(fine + _with_circles(45)[len(GOOD) :])
+    assert error.where == "lidar" and f"{vertices} obstacle vertices" in error.problem
+    assert sc.parse(GOOD + _with_circles(45)[len(GOOD) :])  # the default 361 rays are fine
 
 
 def test_a_file_over_the_size_limit_is_refused_unread(tmp_path):
