@@ -37,6 +37,7 @@ class ScenarioLimits:
     solve_cap: float = 60.0  # solve_time_cap, warm_solve_time_cap, step_time_cap
     horizon: float = 100.0  # T_p_min, T_p_max
     t_exec: float = 10.0
+    t_exec_min: float = 0.1  # at least a few of the plant's 20 ms control periods
     mesh: int = 20  # intervals and degree of a phase's mesh
     mesh_nodes: int = 400  # max_total_nodes
     phases: int = 20  # max_phases

@@ -164,6 +164,7 @@ class _Reader:
         self.source, self.table, self.path = source, table, path
 
     def where(self, key: str) -> str:
+        key = key if key.isidentifier() and len(key) <= 40 else _short(key)
         return f"{self.path}.{key}" if self.path else key
 
     def fail(self, key: str, problem: str) -> ScenarioError:
@@ -300,6 +301,8 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
             value = int(value)
         else:
             value = _number(value, reader.fail, key, TIME_LIMITS.get(key, LIMITS.planner_value))
+            if key == "t_exec" and value < LIMITS.t_exec_min:
+                raise reader.fail(key, f"must be >= {LIMITS.t_exec_min:g} s, got {value:g}")
         out.append((key, value))
     return tuple(sorted(out))
 

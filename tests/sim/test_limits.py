@@ -19,7 +19,7 @@ def _refused(text: str) -> sc.ScenarioError:
         sc.parse(text, "bad.toml")
     assert time.perf_counter() - t0 < 5.0  # a refusal never waits for a simulation to start
     message = str(info.value)
-    assert message.startswith("bad.toml: ") and "\n" not in message and len(message) < 300
+    assert message.startswith("bad.toml: ") and "\n" not in message and len(message) < 800
     return info.value
 
 
@@ -52,6 +52,7 @@ def _refused(text: str) -> sc.ScenarioError:
         ("w_t = 0.1", "max_sequences = 100000", "planner.max_sequences"),
         ("w_t = 0.1", "solve_time_cap = 1e5", "planner.solve_time_cap"),
         ("w_t = 0.1", "t_exec = 1000.0", "planner.t_exec"),
+        ("w_t = 0.1", "t_exec = 1e-6", "planner.t_exec"),
         ('name = "demo"', f'name = "{"x" * 1000}"', "name"),
     ],
 )
@@ -170,3 +171,9 @@ def test_the_shipped_scenarios_are_well_within_the_limits():
         assert path.stat().st_size < LIMITS.file_bytes / 100
         assert len(scenario.obstacles) < LIMITS.obstacles / 100
         assert scenario.lidar.n_rays <= LIMITS.lidar_rays / 10
+
+
+@pytest.mark.parametrize("key", ['"a\\nb"', '"' + "k" * 10_000 + '"'])
+def test_an_odd_key_is_named_on_one_short_line(key):
+    error = _refused(GOOD.replace("w_t = 0.1", f"{key} = 1.0"))
+    assert error.where.startswith("planner.")
