@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agv_core.regions import RegionSettings, process
 from agv_core.sensing import LidarParams, ObstacleSet, scan
-from tests.regions.fields import random_field
+from agv_core.sim.clutter import random_field
 
 
 def _fields(n: int, seed: int) -> list[tuple[tuple[float, float, float], ObstacleSet]]:

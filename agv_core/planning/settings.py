@@ -10,13 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from agv_core.planning.budget import BUDGETS, Budget
-from agv_core.vehicle.checks import (
+from agv_core.checks import (
     require_finite,
     require_non_negative,
     require_ordered,
     require_positive,
 )
+from agv_core.planning.budget import BUDGETS, Budget
 
 Mode = Literal["variable", "constant"]
 

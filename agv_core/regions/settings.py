@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agv_core.vehicle.checks import require_finite, require_non_negative, require_positive
+from agv_core.checks import require_finite, require_non_negative, require_positive
 
 __all__ = ["RegionSettings"]
 

@@ -21,7 +21,7 @@ import numpy as np
 from agv_core.planning.halfplanes import union_test
 from agv_core.planning.plan import Goal, Plan, PlanningState
 from agv_core.planning.planner import Planner
-from agv_core.planning.settings import PlannerSettings
+from agv_core.planning.settings import Mode, PlannerSettings
 from agv_core.planning.solver_cache import SolverCache
 from agv_core.regions.processor import process
 from agv_core.regions.sequences import direction_score, shortest_paths
@@ -38,7 +38,6 @@ from agv_core.vehicle.plant import Plant, PlantInputs, PlantState
 from agv_core.vehicle.plant_params import PlantParams
 
 Outcome = Literal["running", "reached", "collision", "lift_off", "timeout", "stuck"]
-Mode = Literal["variable", "constant"]
 STOPPED_SPEED = 0.3
 SLOWER_SPEEDS = (0.75, 0.5, 0.3)
 POCKET_DEPTH_TOL = 5.0  # [m]: closed sub-regions this close to the deepest count as as deep

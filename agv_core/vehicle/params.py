@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from agv_core.vehicle.checks import require_finite, require_ordered, require_positive
+from agv_core.checks import require_finite, require_ordered, require_positive
 
 GRAVITY = 9.81
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from agv_core.vehicle.checks import require_finite, require_positive
+from agv_core.checks import require_finite, require_positive
 from agv_core.vehicle.params import VehicleParams
 
 

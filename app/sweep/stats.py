@@ -2,35 +2,25 @@
 
 from __future__ import annotations
 
-import math
 import statistics
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-Z_95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+from scipy.stats import binomtest
+
 OUTCOMES = ("reached", "collision", "lift_off", "stuck", "timeout")
 
 
-def wilson(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
-    """The Wilson score interval of a binomial proportion (95 % for the default z).
-
-    centre = (p + z^2/2n) / (1 + z^2/n), half = z / (1 + z^2/n) sqrt(p(1-p)/n + z^2/4n^2),
-    with p = successes/n. For n = 0 the interval is [0, 1].
-    """
+def wilson(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a binomial proportion (SciPy's ``binomtest``); for n = 0
+    the interval is [0, 1]."""
     if n < 0 or not 0 <= successes <= n:
         raise ValueError(f"need 0 <= successes <= n, got {successes} of {n}")
     if n == 0:
         return 0.0, 1.0
-    p = successes / n
-    z2 = z * z
-    denominator = 1.0 + z2 / n
-    centre = (p + z2 / (2 * n)) / denominator
-    half = z / denominator * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n))
-    # Exact at the ends and around p (rounding could leave 1e-17 outside).
-    low = 0.0 if successes == 0 else min(centre - half, p)
-    high = 1.0 if successes == n else max(centre + half, p)
-    return low, high
+    interval = binomtest(successes, n).proportion_ci(confidence, method="wilson")
+    return float(interval.low), float(interval.high)
 
 
 def _values(rows: Iterable[Mapping[str, Any]], column: str) -> list[float]:

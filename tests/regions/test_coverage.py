@@ -20,7 +20,8 @@ from shapely.geometry import Polygon
 
 from agv_core.regions import SafeRegion, process
 from agv_core.sensing import Scan, scan
-from tests.regions.fields import arc_wall, knowable_area, random_field, to_world, visible_area
+from agv_core.sim.clutter import random_field
+from tests.regions.fields import arc_wall, knowable_area, to_world, visible_area
 from tests.regions.test_properties import MARGIN_TOL, check_in_range_seen_and_clear, scenes
 
 POSE = (120.0, -40.0, 0.7)

@@ -29,7 +29,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 from agv_core.regions import RegionSettings, SafeRegion, process
 from agv_core.regions.margin import fov_wedge
 from agv_core.sensing import LidarParams, Scan, scan
-from tests.regions.fields import random_field
+from agv_core.sim.clutter import random_field
 
 MARGIN_TOL = 0.05
 GEOMETRY_TOL = 1e-6

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon
 
 from agv_core.sensing import Lidar, LidarParams, ObstacleSet, Scan, box, scan
-from tests.regions.fields import random_field
+from agv_core.sim.clutter import random_field
 
 
 def test_default_scan_has_361_rays_over_180_degrees() -> None:
