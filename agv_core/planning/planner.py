@@ -370,7 +370,7 @@ class Planner:
 
         Only that candidate's optimum moves little in one step, so only it gets IPOPT's warm
         start (mu_init 1e-5, the previous multipliers); every other guess starts IPOPT cold
-        (mu_init 0.1). Measured (docs/planner.md): warm-starting IPOPT on a candidate the truck
+        (mu_init 0.1). Measured (docs/decisions.md): warm-starting IPOPT on a candidate the truck
         did not follow needed 40+ iterations or failed where a cold start converged.
         """
         best = None if self.previous is None else self.previous.best

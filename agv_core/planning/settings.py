@@ -62,7 +62,7 @@ WEIGHT_NAMES = (
 
 
 def default_ipopt_options() -> dict[str, object]:
-    """IPOPT options kept after the tuning in docs/planner.md."""
+    """IPOPT options of the planner (the choices: docs/decisions.md)."""
     return {
         "tol": 1e-4,
         "acceptable_tol": 1e-2,
@@ -115,7 +115,7 @@ class PlannerSettings:
       a step that starts below ``coarse_speed``; ``coarse_intervals`` x ``coarse_degree`` at
       and above it. At speed the lift-off bound keeps the path's curvature small (a_y / U^2),
       and the coarser mesh follows it with half the variables: IPOPT gets through twice the
-      iterations within the cap (docs/planner.md, fourth round). Set ``coarse_speed`` above
+      iterations within the cap (docs/decisions.md). Set ``coarse_speed`` above
       U_max for one mesh. With many phases the degree drops so that phases x intervals x
       degree stays within ``max_total_nodes`` (at least 3 points per interval). A sequence
       longer than ``max_phases`` is cut to its first ``max_phases`` sub-regions.

@@ -4,7 +4,7 @@ The key is (OCPShape, warm or cold options, the IPOPT options, the cap and its b
 symbolic type): nothing that changes between replans. A cap in work seconds becomes IPOPT's
 ``max_iter`` (``budget.iterations_within``), one in wall seconds its ``max_wall_time``.
 ``builds`` counts solver constructions. ``symbolic`` is "SX" (the default), "MX" or "MX+expand"
-(MX graph expanded to SX by nlpsol), kept for the tuning measurements in docs/planner.md.
+(MX graph expanded to SX by nlpsol), kept for comparison (docs/decisions.md).
 """
 
 from __future__ import annotations
