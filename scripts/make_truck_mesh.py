@@ -2,7 +2,7 @@
 
     python scripts/make_truck_mesh.py [--out assets/truck.glb]
 
-Frame: x forward, y left, z up; the origin is on the ground below the centre of gravity, so the
+Frame: x forward, y left, z up; the origin is on the ground under the centre of gravity, so the
 app poses the mesh with the plant's CG position and its roll, pitch and yaw. Dimensions are the
 HMMWV's: 4.6 m long, 2.2 m wide, 1.8 m tall, wheels of 0.47 m radius on a 1.82 m track, axles
 1.5775 m ahead of and 1.7245 m behind the CG.
