@@ -1,7 +1,9 @@
 """``agv serve`` as a real subprocess: bad listening arguments, and the warning off loopback."""
 
 import select
+import signal
 import subprocess
+import time
 
 import pytest
 
@@ -38,3 +40,25 @@ def test_listening_beyond_loopback_warns_that_there_is_no_authentication():
         process.terminate()
         process.wait(timeout=30)
     assert line.startswith("agv serve: warning: ") and "no authentication" in line
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_the_first_interrupt_stops_the_server_with_one_line(sig):
+    process = subprocess.Popen(
+        [AGV, "serve", "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        deadline = time.monotonic() + 120.0
+        line = ""
+        while not line.startswith("agv serve: "):  # viser's own banner comes first
+            ready, _, _ = select.select([process.stdout], [], [], 1.0)
+            line = process.stdout.readline() if ready else ""
+            assert time.monotonic() < deadline and process.poll() is None
+        process.send_signal(sig)
+        sent = time.monotonic()
+        _, err = process.communicate(timeout=30)
+        assert time.monotonic() - sent < 5.0
+    finally:
+        process.kill()
+    assert process.returncode == 130
+    assert err.strip().splitlines()[-1] == "agv serve: interrupted"
