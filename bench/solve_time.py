@@ -15,7 +15,7 @@ Prints, per replanning step (all candidates together) and per OCP, median / p95 
 time (wall clock), the step's solver work (work seconds, docs/planner.md), IPOPT iteration
 counts and the share of OCPs that converged. ``--budget wall`` caps the solves by wall time.
 Targets (2-core machine): step p95 <= 0.25 s, no step over 0.5 s, converged share >= 0.99.
-The authors' MATLAB planner took 0.70 s per OCP (formulation.md section 5).
+The authors' MATLAB planner took 0.70 s per OCP (docs/vehicle.md, "Parameters").
 
     .venv/bin/python bench/solve_time.py [--field all] [--json out.json] [--degree 15] ...
 """

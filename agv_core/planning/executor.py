@@ -4,8 +4,8 @@ A ``SolveJob`` is everything one OCP solve needs (solver key and numeric argumen
 never raises. Jobs run in order under a step budget (``agv_core.planning.budget``): a job whose
 cap does not fit what is left is skipped. With the work budget the parallel executor keeps
 exactly the results a serial run would keep, so the plan does not depend on the number of
-workers. Threads would not help: IPOPT serialises its MUMPS calls behind a global lock
-(solver-notes.md), so the parallel executor uses processes, each with its own solver cache.
+workers. Threads would not help: IPOPT serialises its MUMPS calls behind a global lock,
+so the parallel executor uses processes, each with its own solver cache.
 """
 
 from __future__ import annotations

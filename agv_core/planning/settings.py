@@ -1,4 +1,4 @@
-"""Cost weights and planner settings (paper Eq. 11-13, 26-31; formulation.md section 5 defaults).
+"""Cost weights and planner settings (paper Eq. 11-13, 26-31; docs/vehicle.md, Parameters).
 
 Every field that the OCP sees as an NLP parameter (the weights, U_threshold, R_lidar) can change
 between solves without rebuilding a solver; the shape fields (nodes, intervals, padded line count,
@@ -78,7 +78,7 @@ def default_ipopt_options() -> dict[str, object]:
 
 
 def default_warm_options() -> dict[str, object]:
-    """IPOPT options added to a warm-started solve (solver-notes.md)."""
+    """IPOPT options added to a warm-started solve."""
     return {
         "warm_start_init_point": "yes",
         "mu_init": 1e-5,
@@ -104,7 +104,7 @@ class PlannerSettings:
     - ``T_p_min``, ``T_p_max``: horizon bounds, Eq. (13). The floor actually used at a step
       follows the stopping distance and the LIDAR range (``horizon_floor``): with the paper's
       weights the horizon sits on its floor whenever w_t s_0 > U, and a horizon that collapsed
-      to a short floor made a prototype infeasible in front of an obstacle (solver-notes.md).
+      to a short floor made a prototype infeasible in front of an obstacle.
     - ``range_share``: the floor makes the plan reach at least this share of R_lidar at the
       initial speed.
     - ``T_phase_min``: the smallest phase duration (T_{i-1} < T_i, Eq. 13).

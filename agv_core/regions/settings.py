@@ -1,6 +1,6 @@
 """Settings of the LIDAR data processor (paper section 2), with the truck numbers it needs.
 
-The vehicle numbers are copied here on purpose (HMMWV-like truck, formulation.md section 5) so
+The vehicle numbers are copied here on purpose (HMMWV-like truck, docs/vehicle.md, "Parameters") so
 that this package does not depend on ``agv_core.vehicle``.
 """
 
@@ -19,7 +19,7 @@ __all__ = ["RegionSettings"]
 class RegionSettings:
     """Line simplification, safety margin, partition and sequence settings.
 
-    Truck (formulation.md section 5): ``truck_width``, ``truck_length`` (m; the length is not
+    Truck (docs/vehicle.md, "Parameters"): ``truck_width``, ``truck_length`` (m; the length is not
     used here), ``wheelbase`` L and steering limit ``delta_max_deg``; the static rear axle load
     ``F_zr0``, the tyre lift-off threshold ``F_z_threshold`` (N) and the rear lateral and
     longitudinal load transfer coefficients ``K_zyr``, ``K_zx`` (N per m/s^2) give the lift-off

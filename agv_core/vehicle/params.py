@@ -1,4 +1,4 @@
-"""HMMWV-like parameters of the planning model (formulation.md section 5).
+"""HMMWV-like parameters of the planning model (docs/vehicle.md, "Parameters").
 
 Numbers the paper leaves out come from the authors' later open-source code for the same vehicle.
 Every dataclass is frozen and validates itself: build variants with ``dataclasses.replace``.

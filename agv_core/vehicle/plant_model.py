@@ -1,4 +1,4 @@
-"""The 14-DoF plant truck as CasADi expressions (formulation.md sections 4 and 6).
+"""The 14-DoF plant truck as CasADi expressions (docs/vehicle.md, "The 14-DoF plant").
 
 Degrees of freedom: the sprung mass's x, y, z, roll, pitch and yaw; the vertical travel of the
 four unsprung masses; the spin of the four wheels. Added states: engine speed (flywheel), brake

@@ -1,4 +1,4 @@
-"""Parameters of the 14-DoF plant truck (formulation.md sections 4 and 6).
+"""Parameters of the 14-DoF plant truck (docs/vehicle.md, "The 14-DoF plant").
 
 HMMWV-like: mass, yaw inertia and axle positions are the planning model's; the suspension,
 tires, powertrain and brake were chosen so that the plant reproduces the paper's figures

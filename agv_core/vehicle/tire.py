@@ -3,7 +3,7 @@
 Zero-slip convention (used by the planning model and the plant alike): the horizontal and
 vertical shifts S_H and S_V of the magic formula are dropped, so F_y(alpha = 0) = 0 exactly and a
 straight run stays straight. With them the curve would give about -270 N at zero slip
-(formulation.md section 5); the authors' simulation code removes that offset too. The sign
+(docs/vehicle.md, "Parameters"); the authors' simulation code removes that offset too. The sign
 convention makes F_y oppose alpha (cornering stiffness PKY1 < 0).
 """
 
@@ -18,7 +18,7 @@ from agv_core.vehicle.params import PacejkaLateral
 def lateral_force(alpha: Any, F_z: Any, p: PacejkaLateral) -> Any:
     """Pure-slip lateral force [N] at slip angle ``alpha`` [rad] and vertical load ``F_z`` [N].
 
-    Magic formula (paper Fig. 6; coefficients in formulation.md section 5) with S_H = S_V = 0.
+    Magic formula (paper Fig. 6; coefficients in docs/vehicle.md, "Parameters") with S_H = S_V = 0.
     """
     m = ops(alpha, F_z)
     dfz = (F_z - p.FZ0) / p.FZ0

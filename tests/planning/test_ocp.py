@@ -69,7 +69,7 @@ def test_raising_w_t_shortens_the_horizon(cache):
     assert default.success and hurried.success
     assert hurried.solution.T_p < default.solution.T_p - 1.0
     # The floor of Eq. (13) still holds: executed 0.5 s + stopping distance at 20 m/s,
-    # 0.5 + 20 / (2 * 4.34) = 2.80 s (a_x,min(20) = -4.34 m/s^2, formulation.md section 5).
+    # 0.5 + 20 / (2 * 4.34) = 2.80 s (a_x,min(20) = -4.34 m/s^2, docs/vehicle.md, "Parameters").
     assert hurried.solution.T_p >= 2.80 - 0.01
 
 

@@ -48,7 +48,7 @@ def test_regions_copy_the_truck_and_its_limits() -> None:
         (v.wheelbase, v.delta_max_deg, v.width)
     )
     assert (s.K_zyr, s.K_zx, s.F_z_threshold) == (v.K_zyr, v.K_zx, v.F_z_threshold)
-    # formulation.md's table gives F_zr0 = 12696 N; M g L_f / L of the same table is 12601 N.
+    # the published table gives F_zr0 = 12696 N; M g L_f / L of the same table is 12601 N.
     # The regions keep the table's, 0.75 % more rear load: their turns err towards reachable.
     assert s.F_zr0 == 12696.0 and s.F_zr0 == pytest.approx(v.F_zr0, rel=8e-3)
     speeds = np.linspace(0.0, v.U_max, 300)

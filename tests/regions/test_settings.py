@@ -1,4 +1,4 @@
-"""Truck numbers behind the margin and the turning radius (formulation.md section 5)."""
+"""Truck numbers behind the margin and the turning radius (docs/vehicle.md, "Parameters")."""
 
 import dataclasses
 

@@ -19,7 +19,7 @@ def test_static_loads_sum_to_weight_with_the_papers_split():
     assert P.F_zf0 + P.F_zr0 == pytest.approx(2688.7 * 9.81, rel=1e-12)
     # Eq. (15)-(18): the axle nearer the CG carries more, in the ratio L_r : L_f.
     assert P.F_zf0 / P.F_zr0 == pytest.approx(1.7245 / 1.5775, rel=1e-12)
-    # formulation.md's table: 13680 N front and 12696 N rear.
+    # the published table: 13680 N front and 12696 N rear.
     assert P.F_zf0 == pytest.approx(13680, rel=0.01)
     assert P.F_zr0 == pytest.approx(12696, rel=0.01)
 
@@ -80,7 +80,7 @@ def _steady_state(p: VehicleParams, U: float, delta: float) -> np.ndarray:
 def test_steady_yaw_rate_gain_matches_the_linear_bicycle_model():
     U, delta = 10.0, math.radians(0.5)
     _, r = _steady_state(P, U, delta)
-    # Linear bicycle model with the axle cornering stiffnesses of formulation.md (magnitudes).
+    # Linear bicycle model with the axle cornering stiffnesses of docs/vehicle.md (magnitudes).
     C_f = -P.tire.PKY1 * P.tire.FZ0 * math.sin(2 * math.atan(P.F_zf0 / (P.tire.PKY2 * P.tire.FZ0)))
     C_r = -P.tire.PKY1 * P.tire.FZ0 * math.sin(2 * math.atan(P.F_zr0 / (P.tire.PKY2 * P.tire.FZ0)))
     L = P.L_f + P.L_r
