@@ -99,6 +99,45 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     fields.set_defaults(run=_bench_fields)
 
 
+def _import_commonroad(args: argparse.Namespace) -> int:
+    from app.importers.commonroad import ConversionError, convert_file
+
+    try:
+        converted = convert_file(args.file, args.out, problem=args.problem)
+    except ConversionError as exc:
+        print(f"agv import commonroad: {exc}", file=sys.stderr)
+        return 2
+    print(f"{args.out}: {converted.summary}")
+    return 0
+
+
+def _add_import(sub: argparse._SubParsersAction) -> None:
+    imp = sub.add_parser("import", help="convert a scenario of another format into a scenario file")
+    kinds = imp.add_subparsers(dest="kind", required=True, parser_class=OneLineParser)
+    cr = kinds.add_parser(
+        "commonroad",
+        help="a CommonRoad XML scenario (needs the commonroad extra)",
+        description="Convert one planning problem of a CommonRoad XML scenario into a scenario "
+        "file: the road's outline as thin obstacle strips, static obstacles and the initial "
+        "occupancy of dynamic ones as obstacles, the start and the goal from the planning "
+        "problem (docs/scenarios.md, 'Importing CommonRoad scenarios'). Needs commonroad-io: "
+        "pip install -e '.[commonroad]'. Exit status: 0 when the file is written, 2 on bad "
+        "input (nothing is written), 1 on an internal error.",
+    )
+    cr.add_argument("file", type=Path, help="CommonRoad scenario (XML, 2020a)")
+    cr.add_argument(
+        "--problem",
+        type=int,
+        default=None,
+        metavar="ID",
+        help="the planning problem to convert (default: the one of the lowest id)",
+    )
+    cr.add_argument(
+        "--out", type=Path, required=True, help="scenario file to write (TOML; replaced)"
+    )
+    cr.set_defaults(run=_import_commonroad)
+
+
 def add_budget_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--budget",
@@ -197,6 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     srv.set_defaults(run=_serve)
     _add_bench(sub)
+    _add_import(sub)
     return parser
 
 
