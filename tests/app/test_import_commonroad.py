@@ -1,0 +1,349 @@
+"""``agv import commonroad``: small CommonRoad scenarios built with commonroad-io's own API,
+written with its file writer, converted by the real command and checked by hand."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, Polygon, box
+
+pytest.importorskip("commonroad")
+
+from commonroad.common.common_lanelet import LaneletType
+from commonroad.common.file_writer import CommonRoadFileWriter
+from commonroad.common.util import AngleInterval, FileFormat, Interval
+from commonroad.common.writer.file_writer_interface import OverwriteExistingFile
+from commonroad.geometry.obstacle_shapes.circle_obstacle_shape import (
+    CircleObstacleShape,
+)
+from commonroad.geometry.obstacle_shapes.rect_obstacle_shape import (
+    RectObstacleShape,
+)
+from commonroad.geometry.occupancy.rect_occupancy import RectOccupancy
+from commonroad.planning.goal import GoalRegion
+from commonroad.planning.planning_problem import (
+    PlanningProblem,
+    PlanningProblemSet,
+)
+from commonroad.prediction.prediction import TrajectoryPrediction
+from commonroad.scenario.lanelet import Lanelet
+from commonroad.scenario.obstacle import DynamicObstacle, ObstacleType, StaticObstacle
+from commonroad.scenario.scenario import Scenario as CRScenario
+from commonroad.scenario.scenario import ScenarioID
+from commonroad.scenario.state import CustomState, InitialState, KSState
+from commonroad.scenario.trajectory import Trajectory
+
+from agv_core.sim.scenario import load, save
+from tests.cli import AGV, agv, refusal
+
+LENGTH = 200.0  # m, the road runs from x = 0 to x = 200
+LANE = 3.5  # m, two lanes: y in [0, 3.5] (the truck's) and [3.5, 7]
+ROAD = box(0.0, 0.0, LENGTH, 2 * LANE)
+FRONT_AXLE_AHEAD = (
+    1.4  # m: 4.6 m body centred on CommonRoad's point, front axle 0.9 m from the nose
+)
+
+
+def _lanelet(lanelet_id: int, y0: float, **relations) -> Lanelet:
+    xs = np.linspace(0.0, LENGTH, 9)
+
+    def line(y: float) -> np.ndarray:
+        return np.column_stack([xs, np.full_like(xs, y)])
+
+    return Lanelet(
+        line(y0 + LANE),
+        line(y0 + LANE / 2),
+        line(y0),
+        lanelet_id,
+        lanelet_type={LaneletType.URBAN},
+        **relations,
+    )
+
+
+def _road(name: str) -> CRScenario:
+    scenario = CRScenario(0.1, ScenarioID(map_name=name, map_id=1))
+    scenario.add_objects(
+        [
+            _lanelet(1, 0.0, adjacent_left=2, adjacent_left_same_direction=True),
+            _lanelet(2, LANE, adjacent_right=1, adjacent_right_same_direction=True),
+        ]
+    )
+    return scenario
+
+
+def _initial(x: float, y: float, orientation: float, velocity: float) -> InitialState:
+    return InitialState(
+        time_step=0,
+        position=np.array([x, y]),
+        orientation=orientation,
+        velocity=velocity,
+        acceleration=0.0,
+        yaw_rate=0.0,
+        slip_angle=0.0,
+    )
+
+
+def _rect_goal(x: float, y: float) -> GoalRegion:
+    return GoalRegion(
+        [
+            CustomState(
+                time_step=Interval(50, 150),
+                position=RectOccupancy(
+                    rect_center=shapely.Point(x, y), width=LANE, length=10.0, orientation=0.0
+                ),
+                orientation=AngleInterval(-0.2, 0.2),
+            )
+        ]
+    )
+
+
+def _write(path: Path, scenario: CRScenario, problems: list[PlanningProblem]) -> Path:
+    writer = CommonRoadFileWriter(
+        scenario,
+        PlanningProblemSet(problems),
+        author="tests",
+        affiliation="agv-mpc",
+        source="hand-made",
+        tags=set(),
+        file_format=FileFormat.XML,
+    )
+    writer.write_to_file(str(path), OverwriteExistingFile.ALWAYS)
+    return path
+
+
+def _straight(tmp_path: Path, speed: float = 15.0) -> Path:
+    """Two lanes, a parked car (rectangle) and a bollard (circle) in the left lane."""
+    scenario = _road("Straight")
+    scenario.add_objects(
+        StaticObstacle(
+            scenario.generate_object_id(),
+            ObstacleType.PARKED_VEHICLE,
+            RectObstacleShape(width=2.0, length=4.5),
+            InitialState(time_step=0, position=np.array([80.0, 5.25]), orientation=0.0),
+        )
+    )
+    scenario.add_objects(
+        StaticObstacle(
+            scenario.generate_object_id(),
+            ObstacleType.PILLAR,
+            CircleObstacleShape(radius=0.5),
+            InitialState(time_step=0, position=np.array([120.0, 5.25]), orientation=0.0),
+        )
+    )
+    problem = PlanningProblem(100, _initial(10.0, 1.75, 0.0, speed), _rect_goal(150.0, 1.75))
+    return _write(tmp_path / "straight.xml", scenario, [problem])
+
+
+def _convert(xml: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    return agv("import", "commonroad", str(xml), "--out", str(out), *extra)
+
+
+def _polygons(scenario) -> list[Polygon]:
+    return [o.polygon() for o in scenario.obstacles if o.vertices is not None]
+
+
+def test_straight_road_maps_start_goal_obstacles_and_road_edges(tmp_path):
+    out = tmp_path / "straight.toml"
+    result = _convert(_straight(tmp_path), out)
+    assert result.returncode == 0, result.stderr
+    text = out.read_text(encoding="utf-8")
+    assert text.startswith("# Converted by `agv import commonroad`")
+    comment = " ".join(line[2:] for line in text.splitlines() if line.startswith("#"))
+    assert "straight.xml" in comment and "planning problem 100" in comment
+    assert "front axle centre" in comment and "1.4 m ahead" in comment
+    s = load(out)
+    # start: CommonRoad's point is the body centre, the front axle 1.4 m ahead of it
+    assert (s.start.x, s.start.y) == pytest.approx((10.0 + FRONT_AXLE_AHEAD, 1.75))
+    assert s.start.heading_deg == pytest.approx(0.0)
+    assert s.start.speed == pytest.approx(15.0)
+    # goal: the rectangle's centre, half its shorter side, the middle of the orientation interval
+    assert (s.goal.x, s.goal.y) == pytest.approx((150.0, 1.75))
+    assert s.goal.tolerance == pytest.approx(LANE / 2)
+    assert s.goal.approach_deg == pytest.approx(0.0)
+    assert s.max_time == pytest.approx(60.0)
+    # the parked car and the bollard, last, as written
+    circles = [o for o in s.obstacles if o.radius is not None]
+    assert [(o.center, o.radius) for o in circles] == [((120.0, 5.25), 0.5)]
+    car = box(80.0 - 2.25, 5.25 - 1.0, 80.0 + 2.25, 5.25 + 1.0)
+    on_road = ROAD.buffer(-0.01)
+    cars = [p for p in _polygons(s) if p.intersects(on_road)]
+    assert len(cars) == 1 and cars[0].hausdorff_distance(car) < 1e-3
+    # the road boundary: strips outside the road, touching it, at most 0.3 m away
+    strips = [p for p in _polygons(s) if not p.intersects(on_road)]
+    assert len(strips) == len(s.obstacles) - 2 >= 4
+    outer = ROAD.buffer(0.3 + 1e-3, join_style="mitre")
+    for p in strips:
+        assert p.intersection(ROAD).area < 1e-6
+        assert p.distance(ROAD) < 1e-6
+        assert outer.contains(p)
+        assert len(p.exterior.coords) - 1 <= 1000
+    # ... covering both edges of the road and both of its ends
+    cover = shapely.union_all(strips)
+    for edge in (
+        LineString([(0.0, -0.15), (LENGTH, -0.15)]),
+        LineString([(0.0, 2 * LANE + 0.15), (LENGTH, 2 * LANE + 0.15)]),
+        LineString([(-0.15, 0.0), (-0.15, 2 * LANE)]),
+        LineString([(LENGTH + 0.15, 0.0), (LENGTH + 0.15, 2 * LANE)]),
+    ):
+        assert edge.difference(cover).length < 1e-6, edge
+    assert s.start_blockers() == ()
+    assert result.stdout.startswith(f"{out}: ")
+
+
+def test_goal_given_only_in_time_lies_along_the_start_lane(tmp_path):
+    scenario = _road("TimeGoal")
+    goal = GoalRegion([CustomState(time_step=Interval(40, 60))])
+    problem = PlanningProblem(7, _initial(10.0, 1.75, 0.0, 10.0), goal)
+    xml = _write(tmp_path / "time_goal.xml", scenario, [problem])
+    out = tmp_path / "time_goal.toml"
+    result = _convert(xml, out)
+    assert result.returncode == 0, result.stderr
+    s = load(out)
+    # 10 m/s for 5 s (time step 50 of 0.1 s) ahead of the front axle, on the lane's centre line
+    assert (s.goal.x, s.goal.y) == pytest.approx((10.0 + FRONT_AXLE_AHEAD + 50.0, 1.75))
+    assert s.goal.approach_deg == pytest.approx(0.0)
+    assert s.goal.tolerance == pytest.approx(LANE / 2)
+    comment = " ".join(line[2:] for line in out.read_text().splitlines() if line[:1] == "#")
+    assert "given only in time" in comment and "lanelets 1" in comment
+    assert all(o.vertices is not None for o in s.obstacles)  # only the road's strips
+
+
+def test_dynamic_obstacle_is_frozen_at_its_initial_occupancy(tmp_path):
+    scenario = _road("Dynamic")
+    theta = 0.1
+    states = [
+        KSState(
+            time_step=k,
+            position=np.array([60.0 + 1.2 * k, 5.25]),
+            orientation=theta,
+            velocity=12.0,
+            steering_angle=0.0,
+        )
+        for k in range(1, 11)
+    ]
+    shape = RectObstacleShape(width=1.8, length=4.5)
+    scenario.add_objects(
+        DynamicObstacle(
+            scenario.generate_object_id(),
+            ObstacleType.CAR,
+            shape,
+            _initial(60.0, 5.25, theta, 12.0),
+            TrajectoryPrediction(Trajectory(1, states), shape),
+        )
+    )
+    problem = PlanningProblem(100, _initial(10.0, 1.75, 0.0, 12.0), _rect_goal(150.0, 1.75))
+    xml = _write(tmp_path / "dynamic.xml", scenario, [problem])
+    out = tmp_path / "dynamic.toml"
+    result = _convert(xml, out)
+    assert result.returncode == 0, result.stderr
+    s = load(out)
+    c, si = math.cos(theta), math.sin(theta)
+    corners = [
+        (60.0 + c * a - si * b, 5.25 + si * a + c * b)
+        for a, b in ((2.25, 0.9), (-2.25, 0.9), (-2.25, -0.9), (2.25, -0.9))
+    ]
+    inside = [p for p in _polygons(s) if p.intersects(ROAD.buffer(-0.01))]
+    assert len(inside) == 1
+    assert inside[0].hausdorff_distance(Polygon(corners)) < 1e-3  # written to 0.1 mm
+    comment = " ".join(line[2:] for line in out.read_text().splitlines() if line[:1] == "#")
+    assert "1 dynamic obstacles frozen at their initial state" in comment
+    assert "cannot move yet" in comment
+
+
+def test_a_converted_empty_road_simulates(tmp_path):
+    scenario = _road("Empty")
+    problem = PlanningProblem(1, _initial(10.0, 1.75, 0.0, 10.0), _rect_goal(150.0, 1.75))
+    xml = _write(tmp_path / "empty.xml", scenario, [problem])
+    out = tmp_path / "empty.toml"
+    assert _convert(xml, out).returncode == 0
+    short = tmp_path / "empty_3s.toml"
+    save(replace(load(out), max_time=3.0), short)
+    run = agv("simulate", str(short), "--mode", "variable", "--out", str(tmp_path / "o"), "--quiet")
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "o" / "variable" / "summary.json").is_file()
+
+
+# ---------------------------------------------------------------------------------------------
+# Refusals: exit 2, one line, nothing written
+
+
+@pytest.fixture
+def sentinel(tmp_path) -> Path:
+    """An --out file that a refused conversion must leave as it was."""
+    path = tmp_path / "out.toml"
+    path.write_text("# not replaced\n")
+    return path
+
+
+def _unchanged(path: Path) -> bool:
+    others = [p.name for p in path.parent.iterdir() if p.name.startswith(f".{path.name}.")]
+    return path.read_text() == "# not replaced\n" and not others
+
+
+def test_missing_file_is_refused(tmp_path, sentinel):
+    line = refusal(_convert(tmp_path / "nowhere.xml", sentinel))
+    assert line.startswith("agv import commonroad: ") and "no such file" in line
+    assert _unchanged(sentinel)
+
+
+@pytest.mark.parametrize(
+    "text, says",
+    [
+        ("this is not xml <", "not XML"),
+        ("<?xml version='1.0'?><osm version='0.6'/>", "root element is <osm>"),
+    ],
+)
+def test_a_file_that_is_not_commonroad_xml_is_refused(tmp_path, sentinel, text, says):
+    xml = tmp_path / "other.xml"
+    xml.write_text(text)
+    line = refusal(_convert(xml, sentinel))
+    assert "not CommonRoad XML" in line and says in line
+    assert _unchanged(sentinel)
+
+
+def test_unknown_problem_id_is_refused(tmp_path, sentinel):
+    line = refusal(_convert(_straight(tmp_path), sentinel, "--problem", "7"))
+    assert "no planning problem 7 (it has: 100)" in line
+    assert _unchanged(sentinel)
+
+
+def test_a_conversion_outside_the_limits_is_refused(tmp_path, sentinel):
+    line = refusal(_convert(_straight(tmp_path, speed=30.0), sentinel))
+    assert "planning problem 100" in line and "start.speed" in line and "29" in line
+    assert _unchanged(sentinel)
+
+
+def test_without_commonroad_io_the_command_says_how_to_install_it(tmp_path, sentinel):
+    shadow = tmp_path / "shadow" / "commonroad"
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text("raise ImportError('hidden by the test')\n")
+    env = {**os.environ, "PYTHONPATH": str(shadow.parent)}
+    xml = _straight(tmp_path)
+    result = subprocess.run(
+        [AGV, "import", "commonroad", str(xml), "--out", str(sentinel)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    line = refusal(result)
+    assert "commonroad-io is not installed" in line and "pip install -e '.[commonroad]'" in line
+    assert _unchanged(sentinel)
+
+
+def test_start_up_does_not_import_the_converter_or_commonroad():
+    code = (
+        "import sys; from app.cli import build_parser; build_parser(); "
+        "print(sorted(m for m in sys.modules if m.startswith(('commonroad', 'app.importers'))))"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"
