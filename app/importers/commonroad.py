@@ -347,7 +347,7 @@ def _vertices(p: Polygon) -> tuple[tuple[float, float], ...]:
 
 
 def _road(network) -> BaseGeometry | None:
-    """The union of all lanelet polygons, small gaps between them closed, simplified."""
+    """The union of all lanelet polygons, small gaps between them closed."""
     parts = []
     for lanelet in network.lanelets:
         shape = lanelet.polygon.shapely_object
@@ -357,14 +357,16 @@ def _road(network) -> BaseGeometry | None:
     if not parts:
         return None
     road = shapely.union_all(parts).buffer(-JOIN, join_style="mitre")
-    road = road.simplify(SIMPLIFY)
     return road if not road.is_empty else None
 
 
 def _strips(road: BaseGeometry, keep_clear: BaseGeometry) -> list[Polygon]:
-    """Strips ``STRIP_WIDTH`` wide along the road's outline (outer edges and holes), outside it,
+    """Strips ``STRIP_WIDTH`` wide along the road's outline (outer edges and holes), just outside,
     clear of ``keep_clear``, cut into simple polygons of at most ``PIECE_VERTICES`` vertices."""
-    band = road.buffer(STRIP_WIDTH, join_style="mitre", mitre_limit=2.0).difference(road)
+    # The outline simplified within SIMPLIFY, then offset outward by as much, contains the road:
+    # fewer vertices, and the strips start at most 2 * SIMPLIFY outside the road's edge.
+    edge = road.simplify(SIMPLIFY).buffer(SIMPLIFY, join_style="mitre")
+    band = edge.buffer(STRIP_WIDTH, join_style="mitre", mitre_limit=2.0).difference(edge)
     band = band.difference(keep_clear)
     if band.is_empty:
         return []
@@ -630,7 +632,8 @@ def _header(**k) -> str:
         "Obstacles: "
         + (
             f"obstacles[0..{n_strips - 1}] are the road boundary: strips {STRIP_WIDTH:g} m wide "
-            f"along the outline of the union of the {k['n_lanelets']} lanelets, outside it, cut "
+            f"along the outline of the union of the {k['n_lanelets']} lanelets, outside it "
+            f"(within {2 * SIMPLIFY * 100:g} cm of its edge), cut "
             f"along a {TILE:g} m grid and kept {CLEARANCE:g} m clear of the truck's body at the "
             "start and of the goal."
             if n_strips

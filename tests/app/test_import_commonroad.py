@@ -176,13 +176,13 @@ def test_straight_road_maps_start_goal_obstacles_and_road_edges(tmp_path):
     on_road = ROAD.buffer(-0.01)
     cars = [p for p in _polygons(s) if p.intersects(on_road)]
     assert len(cars) == 1 and cars[0].hausdorff_distance(car) < 1e-3
-    # the road boundary: strips outside the road, touching it, at most 0.3 m away
+    # the road boundary: strips outside the road, starting within 4 cm of its edge, 0.3 m wide
     strips = [p for p in _polygons(s) if not p.intersects(on_road)]
     assert len(strips) == len(s.obstacles) - 2 >= 4
-    outer = ROAD.buffer(0.3 + 1e-3, join_style="mitre")
+    outer = ROAD.buffer(0.04 + 0.3 + 1e-3, join_style="mitre")
     for p in strips:
         assert p.intersection(ROAD).area < 1e-6
-        assert p.distance(ROAD) < 1e-6
+        assert p.distance(ROAD) <= 0.04
         assert outer.contains(p)
         assert len(p.exterior.coords) - 1 <= 1000
     # ... covering both edges of the road and both of its ends
@@ -258,6 +258,66 @@ def test_dynamic_obstacle_is_frozen_at_its_initial_occupancy(tmp_path):
     assert "cannot move yet" in comment
 
 
+def test_ring_road_has_strips_on_both_sides_and_a_time_goal_past_lanelet_ends(tmp_path):
+    """A ring of 8 lanelets, 7 m wide: the road has a hole; the goal follows the successors."""
+    radius, width, n = 60.0, 7.0, 8
+    scenario = CRScenario(0.1, ScenarioID(map_name="Ring", map_id=1))
+    for k in range(n):
+        a = np.linspace(2 * np.pi * k / n, 2 * np.pi * (k + 1) / n, 20)
+
+        def arc(r: float, a=a) -> np.ndarray:
+            return np.column_stack([r * np.cos(a), r * np.sin(a)])
+
+        scenario.add_objects(
+            Lanelet(
+                arc(radius + width / 2),
+                arc(radius),
+                arc(radius - width / 2),
+                k + 1,
+                predecessor=[(k - 1) % n + 1],
+                successor=[(k + 1) % n + 1],
+                lanelet_type={LaneletType.URBAN},
+            )
+        )
+    goal = GoalRegion([CustomState(time_step=Interval(100, 200))])
+    problem = PlanningProblem(1, _initial(radius, 0.0, math.pi / 2, 12.0), goal)
+    xml = _write(tmp_path / "ring.xml", scenario, [problem])
+    out = tmp_path / "ring.toml"
+    assert _convert(xml, out).returncode == 0
+    s = load(out)
+    assert (s.start.x, s.start.y) == pytest.approx((radius, FRONT_AXLE_AHEAD), abs=1e-3)
+    # 12 m/s for 15 s: 180 m along the centre line from the front axle, past 3 lanelet ends
+    angle = math.atan2(FRONT_AXLE_AHEAD, radius) + 180.0 / radius
+    expected = (radius * math.cos(angle), radius * math.sin(angle))
+    assert (s.goal.x, s.goal.y) == pytest.approx(expected, abs=0.1)
+    assert s.goal.approach_deg == pytest.approx(math.degrees(angle) + 90.0 - 360.0, abs=1.5)
+    assert s.goal.tolerance == pytest.approx(width / 2, abs=0.01)
+    cover = shapely.union_all(_polygons(s))
+    for r in (radius + width / 2 + 0.15, radius - width / 2 - 0.15):
+        assert shapely.Point(0.0, 0.0).buffer(r, 64).exterior.difference(cover).length < 1e-6
+    lanes = shapely.union_all(
+        [la.polygon.shapely_object for la in scenario.lanelet_network.lanelets]
+    )
+    assert max(p.intersection(lanes).area for p in _polygons(s)) < 1e-6
+
+
+def test_problem_picks_one_of_several(tmp_path):
+    scenario = _road("Two")
+    problems = [
+        PlanningProblem(3, _initial(10.0, 1.75, 0.0, 10.0), _rect_goal(150.0, 1.75)),
+        PlanningProblem(9, _initial(20.0, 5.25, 0.0, 5.0), _rect_goal(120.0, 5.25)),
+    ]
+    xml = _write(tmp_path / "two.xml", scenario, problems)
+    first, second = tmp_path / "first.toml", tmp_path / "second.toml"
+    assert _convert(xml, first).returncode == 0
+    assert _convert(xml, second, "--problem", "9").returncode == 0
+    assert load(first).start.speed == pytest.approx(10.0)  # default: the lowest id
+    s = load(second)
+    assert (s.start.x, s.start.y, s.start.speed) == pytest.approx((21.4, 5.25, 5.0))
+    assert (s.goal.x, s.goal.y) == pytest.approx((120.0, 5.25))
+    assert s.name == "ZAM_Two-1 problem 9"
+
+
 def test_a_converted_empty_road_simulates(tmp_path):
     scenario = _road("Empty")
     problem = PlanningProblem(1, _initial(10.0, 1.75, 0.0, 10.0), _rect_goal(150.0, 1.75))
@@ -319,6 +379,13 @@ def test_a_conversion_outside_the_limits_is_refused(tmp_path, sentinel):
     line = refusal(_convert(_straight(tmp_path, speed=30.0), sentinel))
     assert "planning problem 100" in line and "start.speed" in line and "29" in line
     assert _unchanged(sentinel)
+
+
+def test_an_out_folder_that_does_not_exist_is_refused(tmp_path):
+    out = tmp_path / "missing" / "out.toml"
+    line = refusal(_convert(_straight(tmp_path), out))
+    assert line.startswith(f"agv import commonroad: --out {out}: cannot write")
+    assert not out.parent.exists()
 
 
 def test_without_commonroad_io_the_command_says_how_to_install_it(tmp_path, sentinel):
