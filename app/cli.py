@@ -124,7 +124,9 @@ def _add_import(sub: argparse._SubParsersAction) -> None:
         "pip install -e '.[commonroad]'. Exit status: 0 when the file is written, 2 on bad "
         "input (nothing is written), 1 on an internal error.",
     )
-    cr.add_argument("file", type=Path, help="CommonRoad scenario (XML, 2020a)")
+    cr.add_argument(
+        "file", type=Path, metavar="FILE.xml", help="CommonRoad scenario (XML, format 2020a)"
+    )
     cr.add_argument(
         "--problem",
         type=int,
@@ -133,7 +135,11 @@ def _add_import(sub: argparse._SubParsersAction) -> None:
         help="the planning problem to convert (default: the one of the lowest id)",
     )
     cr.add_argument(
-        "--out", type=Path, required=True, help="scenario file to write (TOML; replaced)"
+        "--out",
+        type=Path,
+        required=True,
+        metavar="FILE.toml",
+        help="scenario file to write (TOML; an existing file is replaced)",
     )
     cr.set_defaults(run=_import_commonroad)
 
