@@ -1,5 +1,9 @@
 """The multi-phase OCP of paper Eq. (1)-(13) with the cost of Eq. (26)-(31), as one NLP.
 
+This module is the problem: cost, dynamics and constraints written in named quantities. Where
+each quantity sits in the NLP's vectors (the parameter table, the decision vector, the constraint
+rows, the tiling of bounds) is the transcription layout of ``agv_core.planning.transcription``.
+
 LGR (hp) collocation per phase; the phases share their boundary state node, which gives the
 continuity of Eq. (3) and puts the switching point in both sub-regions. The NLP is built once per
 ``OCPShape``; everything that changes between replans is an NLP parameter (``OCPParameters``),
@@ -11,17 +15,29 @@ are normalised so a slack is a distance in metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from agv_core.planning.collocation import HPMesh
 from agv_core.planning.settings import WEIGHT_NAMES, Weights
+from agv_core.planning.transcription import (
+    DecisionLayout,
+    NodeSolution,
+    OCPShape,
+    ParameterLayout,
+    RowLayout,
+)
 from agv_core.vehicle.envelope import a_x_max, a_x_min
 from agv_core.vehicle.loads import rear_lift_off_margins
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import N_CONTROL, N_STATE, loads, rhs
+
+__all__ = [
+    "IAX", "IDELTA", "IPSI", "IR", "IU", "IV", "IX", "IY", "MultiPhaseOCP", "NodeSolution",
+    "OCPBounds", "OCPParameters", "OCPShape", "stop_distance",
+]  # fmt: skip
 
 IX, IY, IPSI, IU, IV, IR, IDELTA, IAX = range(N_STATE)
 LOAD_SCALE = 1000.0  # lift-off rows in kN: rows of O(1) for IPOPT
@@ -36,33 +52,6 @@ def stop_distance(U: ca.SX | float, decel: ca.SX | float, jerk: float) -> ca.SX 
     """Distance to rest from speed U braking straight at ``decel``, the braking ramped up at
     ``jerk`` (Eq. 10): U^2 / (2 decel) + U decel / (2 jerk)."""
     return U**2 / (2.0 * decel) + U * decel / (2.0 * jerk)
-
-
-@dataclass(frozen=True)
-class OCPShape:
-    """What a solver is built for: phases, hp mesh per phase, padded lines per sub-region."""
-
-    n_phases: int
-    intervals: int
-    degree: int
-    n_lines: int
-
-    @property
-    def n_col(self) -> int:
-        """Collocation points per phase."""
-        return self.intervals * self.degree
-
-    @property
-    def n_nodes(self) -> int:
-        """State points of the whole horizon, the initial one included."""
-        return self.n_phases * self.n_col + 1
-
-    @property
-    def n_variables(self) -> int:
-        """Decision variables of the NLP: states at the free nodes, controls at the collocation
-        points, phase durations and one slack per free node."""
-        n_free = self.n_nodes - 1
-        return N_STATE * n_free + N_CONTROL * self.n_phases * self.n_col + self.n_phases + n_free
 
 
 @dataclass(frozen=True)
@@ -87,20 +76,21 @@ class OCPParameters:
     stop_decel: float = 1.0
 
     def vector(self) -> np.ndarray:
-        n_lines = np.shape(self.regions)[1]
+        """p, packed by ``transcription.PARAMETER_TABLE``."""
+        n_phases, n_lines = np.shape(self.regions)[:2]
         stop = np.zeros(n_lines) if self.stop_lines is None else self.stop_lines
-        return np.concatenate(
-            (
-                np.asarray(self.xi0, float),
-                np.asarray(self.goal, float),
-                [self.phi_g],
-                np.asarray(self.regions, float).ravel(),
-                self.weights.as_tuple(),
-                [self.U_threshold, self.R_lidar],
-                np.asarray(stop, float).ravel(),
-                [self.stop_decel],
-            )
-        )
+        values = {
+            "xi0": self.xi0,
+            "goal": self.goal,
+            "phi_g": self.phi_g,
+            "regions": self.regions,
+            "weights": self.weights.as_tuple(),
+            "U_threshold": self.U_threshold,
+            "R_lidar": self.R_lidar,
+            "stop_lines": stop,
+            "stop_decel": self.stop_decel,
+        }
+        return ParameterLayout(n_phases, n_lines).pack(values)
 
 
 @dataclass(frozen=True)
@@ -116,26 +106,8 @@ class OCPBounds:
 
 
 @dataclass(frozen=True)
-class NodeSolution:
-    """An NLP solution unpacked: states at every node, controls at the collocation points."""
-
-    X: np.ndarray = field(repr=False)  # (N_STATE, n_nodes), the initial state included
-    Z: np.ndarray = field(repr=False)  # (N_CONTROL, n_phases * n_col)
-    durations: np.ndarray  # (n_phases,): T_i - T_{i-1}
-    slack: np.ndarray = field(repr=False)  # (n_nodes - 1,): sub-region violation [m]
-
-    @property
-    def T_p(self) -> float:
-        return float(np.sum(self.durations))
-
-    @property
-    def phase_ends(self) -> np.ndarray:
-        return np.cumsum(self.durations)
-
-
-@dataclass(frozen=True)
 class _Symbols:
-    """The NLP parameter vector split into named symbols."""
+    """The NLP parameters as named symbols (``ParameterLayout.split``)."""
 
     xi0: ca.SX
     goal: ca.SX
@@ -149,39 +121,37 @@ class _Symbols:
 
 
 class MultiPhaseOCP:
-    """The NLP of one shape: symbols, constraint rows and their default bounds."""
+    """The NLP of one shape: its equations, laid out by ``transcription``."""
 
     def __init__(self, shape: OCPShape, vehicle: VehicleParams, symbolic: str = "SX") -> None:
         self.shape = shape
         self.vehicle = vehicle
         self.mesh = HPMesh.uniform(shape.intervals, shape.degree)
         self.sym = ca.SX if symbolic == "SX" else ca.MX
-        self._rows: dict[str, slice] = {}
-        self._lbg: list[np.ndarray] = []
-        self._ubg: list[np.ndarray] = []
-        self._g: list[ca.SX] = []
+        self.layout = DecisionLayout(shape)
+        self.parameters = ParameterLayout(shape.n_phases, shape.n_lines)
+        self._g = RowLayout()
         self.nlp = self._build()
+        self.lbg, self.ubg = self._g.bounds()
 
-    # ----- layout of the decision vector w = [X(:, 1:), Z, durations, slack] -----
+    # ----- layout (transcription) -----
     @property
     def n_w(self) -> int:
-        return self.shape.n_variables
+        return self.layout.n_w
 
-    def _split(self, w: ca.SX | np.ndarray) -> tuple:
-        s = self.shape
-        n_free = s.n_nodes - 1
-        n_x, n_z = N_STATE * n_free, N_CONTROL * s.n_phases * s.n_col
-        i = np.cumsum([0, n_x, n_z, s.n_phases, n_free])
-        return w[i[0] : i[1]], w[i[1] : i[2]], w[i[2] : i[3]], w[i[3] : i[4]]
+    @property
+    def n_p(self) -> int:
+        """Length of the parameter vector (``OCPParameters.vector``)."""
+        return self.parameters.n_p
 
     def unpack(self, w: np.ndarray, xi0: np.ndarray) -> NodeSolution:
-        w = np.asarray(w, float).ravel()
-        xs, zs, ds, ss = self._split(w)
-        X = np.column_stack((np.asarray(xi0, float), xs.reshape(-1, N_STATE).T))
-        return NodeSolution(X, zs.reshape(-1, N_CONTROL).T, ds.copy(), ss.copy())
+        return self.layout.unpack(w, xi0)
 
     def pack(self, sol: NodeSolution) -> np.ndarray:
-        return np.concatenate((sol.X[:, 1:].T.ravel(), sol.Z.T.ravel(), sol.durations, sol.slack))
+        return self.layout.pack(sol)
+
+    def rows(self, name: str) -> slice:
+        return self._g.slices[name]
 
     def node_times(self, durations: np.ndarray) -> np.ndarray:
         """Time of every state node for given phase durations."""
@@ -191,63 +161,17 @@ class MultiPhaseOCP:
         return np.concatenate((*t, [float(np.sum(durations))]))
 
     # ----- the NLP -----
-    def _add(self, name: str, g: ca.SX, lb: float, ub: float) -> None:
-        g = ca.vec(g)
-        start = sum(len(b) for b in self._lbg)
-        self._rows[name] = slice(start, start + g.shape[0])
-        self._g.append(g)
-        self._lbg.append(np.full(g.shape[0], lb))
-        self._ubg.append(np.full(g.shape[0], ub))
-
     def _build(self) -> dict:
         w = self.sym.sym("w", self.n_w)
         par = self.sym.sym("p", self.n_p)
-        P = self._parameters(par)
-        X, Z, durations, slack = self._variables(w, P.xi0)
+        P = _Symbols(**self.parameters.split(par))
+        X, Z, durations, slack = self.layout.symbols(w, P.xi0)
         cost_integral = self._collocation(X, Z, durations, P)
-        self._add("region", self._region_rows(X, slack, P), -np.inf, 0.0)
+        self._g.add("region", self._region_rows(X, slack, P), -np.inf, 0.0)
         self._path_rows(X[:, 1:])
         self._terminal_rows(X[:, -1], durations, P)
         J = self._objective(X[:, -1], ca.sum1(durations), cost_integral, slack, P)
-        self.lbg = np.concatenate(self._lbg)
-        self.ubg = np.concatenate(self._ubg)
-        return {"x": w, "p": par, "f": J, "g": ca.vertcat(*self._g)}
-
-    @property
-    def n_p(self) -> int:
-        """Length of the parameter vector (``OCPParameters.vector``)."""
-        s = self.shape
-        return N_STATE + 3 + s.n_phases * s.n_lines * 3 + len(WEIGHT_NAMES) + 2 + s.n_lines + 1
-
-    def _parameters(self, par: ca.SX) -> _Symbols:
-        s = self.shape
-        k = N_STATE + 3
-        n_reg = s.n_phases * s.n_lines * 3
-        rows = [
-            ca.reshape(par[k + i * s.n_lines * 3 : k + (i + 1) * s.n_lines * 3], 3, s.n_lines).T
-            for i in range(s.n_phases)
-        ]
-        w = ca.vertsplit(par[k + n_reg : k + n_reg + len(WEIGHT_NAMES)])
-        j = k + n_reg + len(WEIGHT_NAMES) + 2  # after U_threshold and R_lidar
-        return _Symbols(
-            xi0=par[:N_STATE],
-            goal=par[N_STATE : N_STATE + 2],
-            phi_g=par[N_STATE + 2],
-            regions=rows,
-            weights=dict(zip(WEIGHT_NAMES, w, strict=True)),
-            U_threshold=par[j - 2],
-            R_lidar=par[j - 1],
-            stop_lines=par[j : j + s.n_lines],
-            stop_decel=par[j + s.n_lines],
-        )
-
-    def _variables(self, w: ca.SX, xi0: ca.SX) -> tuple:
-        """States at every node (node 0 is the parameter xi0), controls, durations, slacks."""
-        s = self.shape
-        xs, zs, durations, slack = self._split(w)
-        X = ca.horzcat(xi0, ca.reshape(xs, N_STATE, s.n_nodes - 1))
-        Z = ca.reshape(zs, N_CONTROL, s.n_phases * s.n_col)
-        return X, Z, durations, slack
+        return {"x": w, "p": par, "f": J, "g": self._g.g()}
 
     def _collocation(self, X: ca.SX, Z: ca.SX, durations: ca.SX, P: _Symbols) -> ca.SX:
         """Dynamics defects (Eq. 2, 14) per phase; returns the quadrature of Eq. (29)-(31).
@@ -265,7 +189,7 @@ class MultiPhaseOCP:
             f, integrand = model(Xi[:, :-1], Zi, P.goal, P.phi_g, weights)
             defects.append(ca.mtimes(Xi, D.T) - durations[i] / 2 * f)
             integral += durations[i] / 2 * ca.mtimes(quad, integrand.T)
-        self._add("dynamics", ca.horzcat(*defects), 0.0, 0.0)
+        self._g.add("dynamics", ca.horzcat(*defects), 0.0, 0.0)
         return integral
 
     def _region_rows(self, X: ca.SX, slack: ca.SX, P: _Symbols) -> ca.SX:
@@ -290,17 +214,17 @@ class MultiPhaseOCP:
     def _path_rows(self, X: ca.SX) -> None:
         """Rear lift-off (Eq. 5, 23) and the acceleration envelope (Eq. 9, 24-25) at the nodes."""
         p = self.vehicle
-        self._add("lift_off", self._rear_margin_function()(X) / LOAD_SCALE, 0.0, np.inf)
+        self._g.add("lift_off", self._rear_margin_function()(X) / LOAD_SCALE, 0.0, np.inf)
         U, a_x = X[IU, :], X[IAX, :]
-        self._add("a_x_max", a_x - a_x_max(U, p.envelope), -np.inf, 0.0)
-        self._add("a_x_min", a_x - a_x_min(U, p.envelope), 0.0, np.inf)
+        self._g.add("a_x_max", a_x - a_x_max(U, p.envelope), -np.inf, 0.0)
+        self._g.add("a_x_min", a_x - a_x_min(U, p.envelope), 0.0, np.inf)
 
     def _terminal_rows(self, end: ca.SX, durations: ca.SX, P: _Symbols) -> None:
         """U(T_p) <= U_threshold (Eq. 11), |p(T_p) - p(0)| <= R_lidar (Eq. 12), T_p (Eq. 13)."""
-        self._add("terminal_speed", end[IU] - P.U_threshold, -np.inf, 0.0)
+        self._g.add("terminal_speed", end[IU] - P.U_threshold, -np.inf, 0.0)
         d_end = end[[IX, IY]] - P.xi0[[IX, IY]]
-        self._add("range", ca.sumsqr(d_end) / P.R_lidar**2 - 1.0, -np.inf, 0.0)
-        self._add("horizon", ca.sum1(durations), 0.0, np.inf)
+        self._g.add("range", ca.sumsqr(d_end) / P.R_lidar**2 - 1.0, -np.inf, 0.0)
+        self._g.add("horizon", ca.sum1(durations), 0.0, np.inf)
 
     def _objective(
         self, end: ca.SX, T_p: ca.SX, integral: ca.SX, slack: ca.SX, P: _Symbols
@@ -350,29 +274,18 @@ class MultiPhaseOCP:
     # ----- bounds -----
     def bounds(self, b: OCPBounds) -> dict[str, np.ndarray]:
         """lbx, ubx, lbg, ubg for one solve (mode and horizon bounds, Eq. 6-8, 10, 11, 13)."""
-        s, p = self.shape, self.vehicle
-        n_free = s.n_nodes - 1
+        p = self.vehicle
         big = np.inf
         U_lo = max(p.U_min, b.U_floor)
         x_lo = np.array([-big, -big, -big, U_lo, -big, -big, -p.delta_max, -6.0])
         x_hi = np.array([big, big, big, p.U_max, big, big, p.delta_max, 4.0])
         J_lim = 0.0 if b.constant_speed else p.J_max
         z_lo, z_hi = np.array([-p.s_max, -J_lim]), np.array([p.s_max, J_lim])
-        n_z = s.n_phases * s.n_col
-        lbx = np.concatenate(
-            (np.tile(x_lo, n_free), np.tile(z_lo, n_z), np.full(s.n_phases, b.T_phase_min),
-             np.zeros(n_free))
-        )  # fmt: skip
-        ubx = np.concatenate(
-            (np.tile(x_hi, n_free), np.tile(z_hi, n_z), np.full(s.n_phases, b.T_p_max),
-             np.full(n_free, big))
-        )  # fmt: skip
+        lbx = self.layout.tile(x_lo, z_lo, b.T_phase_min, 0.0)
+        ubx = self.layout.tile(x_hi, z_hi, b.T_p_max, big)
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
-        lbg[self._rows["horizon"]] = b.T_p_min
-        ubg[self._rows["horizon"]] = b.T_p_max
+        lbg[self.rows("horizon")] = b.T_p_min
+        ubg[self.rows("horizon")] = b.T_p_max
         if b.constant_speed:
-            ubg[self._rows["terminal_speed"]] = np.inf
+            ubg[self.rows("terminal_speed")] = np.inf
         return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-
-    def rows(self, name: str) -> slice:
-        return self._rows[name]
