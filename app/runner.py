@@ -33,6 +33,9 @@ LOOKAHEAD_S = 0.5
 HISTORY_S = 30.0  # plant states kept for the live plots
 PATH_STEP_S = 0.1  # the driven path keeps a point this often
 KEPT_FRAMES = 3
+# The web planner compiles the NLP functions in a background process while the interpreted ones
+# serve (agv_core.planning.codegen); the plans are the same either way (docs/decisions.md).
+WEB_PLANNER = PlannerSettings(codegen="background")
 TRIM_EVERY_S = 10.0  # wall seconds between handing freed heap memory back (app.memory)
 
 
@@ -72,7 +75,7 @@ class Runner:
         self.playing = False
         self.speed = 1.0
         self.scenario = scenario
-        self.sim = Simulation(scenario, mode)
+        self.sim = Simulation(scenario, mode, planner_settings=WEB_PLANNER)
         self._restart_timeline()
 
     # -- thread -----------------------------------------------------------------------------
@@ -265,7 +268,8 @@ class Runner:
         """Start over on the current field (paused unless ``play``); keeps the GUI's settings."""
 
         def apply(sim: Simulation) -> None:
-            self._replace_sim(Simulation(self.scenario, mode or sim.mode), sim.planner.settings)
+            new = Simulation(self.scenario, mode or sim.mode, planner_settings=WEB_PLANNER)
+            self._replace_sim(new, sim.planner.settings)
             if play:
                 self.play()
 
@@ -275,7 +279,7 @@ class Runner:
         """Switch to another scenario (its own settings), paused at its start."""
 
         def apply(sim: Simulation) -> None:
-            new = Simulation(scenario, sim.mode)
+            new = Simulation(scenario, sim.mode, planner_settings=WEB_PLANNER)
             with self._lock:
                 self.scenario = scenario
             self._replace_sim(new, None)

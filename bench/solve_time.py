@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ from agv_core.planning import (
     ProcessExecutor,
     union_test,
 )
+from agv_core.planning.codegen import cache_folder, cache_size
 from agv_core.planning.settings import default_ipopt_options
 from agv_core.regions import process
 from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan
@@ -53,6 +55,7 @@ from agv_core.vehicle.params import VehicleParams
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
 GUESSES = ("shifted", "rephased", "polyline", "none")
+SOLVERS = ("ipopt",)
 NORTH = np.pi / 2
 
 # The gate field: walls across x in [-45, 45] at these y (near face), with two gaps each.
@@ -265,6 +268,7 @@ def settings_from(args: argparse.Namespace) -> PlannerSettings:
         warm_solve_time_cap=args.warm_cap,
         solve_time_cap=args.cold_cap,
         ipopt=tuple(ipopt.items()),
+        codegen=args.codegen,
     )
 
 
@@ -299,6 +303,13 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--symbolic", choices=("SX", "MX", "MX+expand"), default="SX")
     parser.add_argument("--workers", type=int, default=0, help="worker processes (0: serial)")
     parser.add_argument(
+        "--codegen",
+        choices=("off", "on"),
+        default=d.codegen,
+        help="compiled NLP functions (on: compiled before the drive, cached on disk)",
+    )
+    parser.add_argument("--solver", choices=SOLVERS, default="ipopt", help="NLP solver")
+    parser.add_argument(
         "--budget",
         choices=("work", "wall"),
         default=d.budget,
@@ -320,7 +331,9 @@ def main(argv: list[str] | None = None) -> int:
     planner = Planner(settings, VEHICLE, symbolic=args.symbolic, executor=executor)
     names = list(FIELDS) if args.field == "all" else [args.field]
     try:
+        t0 = time.perf_counter()
         planner.warm_up()
+        warm_up_s = time.perf_counter() - t0
         plans = {name: drive(planner, FIELDS[name](), args.steps, args.seed) for name in names}
     finally:
         if executor is not None:
@@ -330,10 +343,15 @@ def main(argv: list[str] | None = None) -> int:
             print_table(name, summarise(field_plans))
     summary = summarise([p for field_plans in plans.values() for p in field_plans])
     print_table(" + ".join(names), summary)
+    n_libraries, n_bytes = cache_size()
+    print(f"warm-up (solver builds, with --codegen on the compiles) {warm_up_s:.1f} s")
+    print(f"compiled-library cache {cache_folder()}: {n_libraries} files, {n_bytes / 1e6:.1f} MB")
     print("anchor: the authors' MATLAB planner, 0.70 s per OCP (1.54 s for its first)")
     if args.json:
         keys = ("step_p50_s", "step_p95_s", "step_max_s", "ocp_p50_s", "converged_share")
-        args.json.write_text(json.dumps({k: summary[k] for k in keys} | {"detail": summary}))
+        extra = {"warm_up_s": warm_up_s, "cache_files": n_libraries, "cache_bytes": n_bytes}
+        out = {k: summary[k] for k in keys} | extra | {"detail": summary}
+        args.json.write_text(json.dumps(out))
     return 0
 
 

@@ -149,6 +149,8 @@ class Planner:
         both meshes, now.
 
         A build takes 0.1-1 s, more with more phases; a step that needs a new one pays for it.
+        With ``codegen = "on"`` the shapes' libraries are compiled here first (minutes on a
+        first run, nothing once cached); with "background" they are queued.
 
         Returns how many solvers were built; later steps of these shapes build nothing.
         """
@@ -163,6 +165,7 @@ class Planner:
         ]
         for key in keys:
             self.cache.ocp(key.shape, self.symbolic)
+        self.cache.prepare(keys)
         built = self.executor.build(keys)
         self.builds += built
         return built
@@ -315,7 +318,7 @@ class Planner:
         s = self.settings
         options = tuple(ipopt_dict(s, warm).items())
         cap = s.warm_solve_time_cap if warm else s.solve_time_cap
-        return SolverKey(shape, warm, options, cap, s.budget, self.symbolic)
+        return SolverKey(shape, warm, options, cap, s.budget, self.symbolic, s.codegen)
 
     def _prepared(
         self, step: _Step, sequence: Sequence[HalfPlaneRegion], closed: bool, cold: bool

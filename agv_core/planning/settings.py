@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from agv_core.planning.budget import BUDGETS, Budget
+from agv_core.planning.codegen import CODEGEN_MODES, Codegen
 from agv_core.vehicle.checks import (
     require_finite,
     require_non_negative,
@@ -134,6 +135,11 @@ class PlannerSettings:
       and the previous multipliers);
       ``guess_tolerance``: a previous solution is used only if it leaves the new sub-regions by
       at most this [m].
+    - ``codegen``: how IPOPT evaluates the NLP's functions (``agv_core.planning.codegen``):
+      "off" interpreted; "on" compiled C, each shape's library compiled before the run starts
+      (``Planner.warm_up``) or before its first solve, and cached on disk; "background" the
+      same library compiled in a background thread while interpreted functions serve (the web
+      app). The plans do not depend on it (docs/decisions.md).
     - ``max_region_violation``: a solution whose soft sub-region constraints are violated by more
       than this [m] at a node is not a success.
     - ``stop_decel_share``: a sequence that ends in a sub-region closed by a seen obstacle must
@@ -159,6 +165,7 @@ class PlannerSettings:
     max_lines: int = 8
     t_exec: float = 0.5
     budget: Budget = "work"
+    codegen: Codegen = "off"
     solve_time_cap: float = 0.2
     warm_solve_time_cap: float = 0.1
     step_time_cap: float = 0.45
@@ -182,6 +189,9 @@ class PlannerSettings:
             raise ValueError(
                 f"PlannerSettings.budget must be 'work' or 'wall', got {self.budget!r}"
             )
+        if self.codegen not in CODEGEN_MODES:
+            choices = "'off', 'on' or 'background'"
+            raise ValueError(f"PlannerSettings.codegen must be {choices}, got {self.codegen!r}")
         require_positive(
             self, "U_threshold", "R_lidar", "T_p_min", "range_share", "T_phase_min", "t_exec",
             "solve_time_cap", "warm_solve_time_cap", "step_time_cap", "max_region_violation",

@@ -18,6 +18,7 @@ import tomli_w
 from shapely.geometry import Polygon
 
 from agv_core.planning.budget import BUDGETS
+from agv_core.planning.codegen import CODEGEN_MODES
 from agv_core.planning.settings import INTEGER_FIELDS, PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams
@@ -260,6 +261,9 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
         elif key == "budget":
             if value not in BUDGETS:
                 raise reader.fail(key, f"must be 'work' or 'wall', got {value!r}")
+        elif key == "codegen":
+            if value not in CODEGEN_MODES:
+                raise reader.fail(key, f"must be 'off', 'on' or 'background', got {value!r}")
         elif key in ("warm_start", "warm_start_duals"):
             if not isinstance(value, bool):
                 raise reader.fail(key, f"must be true or false, got {value!r}")
