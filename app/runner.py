@@ -34,7 +34,7 @@ HISTORY_S = 30.0  # plant states kept for the live plots
 PATH_STEP_S = 0.1  # the driven path keeps a point this often
 KEPT_FRAMES = 3
 # The web planner compiles the NLP functions in a background process while the interpreted ones
-# serve (agv_core.planning.codegen); the plans are the same either way (docs/decisions.md).
+# serve (agv_core.codegen); the plans are the same either way (docs/decisions.md).
 WEB_PLANNER = PlannerSettings(codegen="background")
 TRIM_EVERY_S = 10.0  # wall seconds between handing freed heap memory back (app.memory)
 

@@ -35,6 +35,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # before casadi loads its BLAS
 import numpy as np
 from shapely.geometry import Polygon, box
 
+from agv_core.codegen import cache_folder, cache_size
 from agv_core.planning import (
     ConvexRegion,
     Goal,
@@ -45,7 +46,6 @@ from agv_core.planning import (
     ProcessExecutor,
     union_test,
 )
-from agv_core.planning.codegen import cache_folder, cache_size
 from agv_core.planning.settings import default_ipopt_options
 from agv_core.regions import process
 from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan

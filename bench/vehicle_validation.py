@@ -1,6 +1,6 @@
 """Reproduce the paper's plant figures with the 14-DoF plant; print measured against paper.
 
-    python bench/vehicle_validation.py [--json PATH]
+    python bench/vehicle_validation.py [--json PATH] [--codegen on]
 
 What is measured and how: see ``agv_core/vehicle/plant_validation.py``. Targets: top speed
 28-33 m/s; each K within 20 % of the paper; Fz error <= 0.10; envelope error <= 0.20;
@@ -13,14 +13,21 @@ import argparse
 import json
 from pathlib import Path
 
+from agv_core.vehicle.plant import Plant
 from agv_core.vehicle.plant_validation import validate
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description="Reproduce the paper's plant figures.")
     parser.add_argument("--json", type=Path, help="write the measured figures to this file")
+    parser.add_argument(
+        "--codegen",
+        choices=("off", "on"),
+        default="off",
+        help="on: the plant's step function compiled to C (cached, agv_core.codegen)",
+    )
     args = parser.parse_args()
-    report = validate()
+    report = validate(Plant(codegen=args.codegen))
     print(report.table())
     if args.json:
         args.json.write_text(json.dumps(report.figures, indent=2) + "\n")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from agv_core.planning.codegen import Libraries
+from agv_core.codegen import Libraries, nlp_functions
 from agv_core.planning.ocp import MultiPhaseOCP, OCPShape
 from agv_core.vehicle.params import VehicleParams
 
@@ -38,7 +38,7 @@ def _compile_shapes(
         if libraries.ready(path):
             continue
         generator = ca.nlpsol("generate", "ipopt", nlp, {"expand": True})
-        libraries.compile_now([(path, generator)], workers=1)
+        libraries.compile_now([(path, nlp_functions(generator))], workers=1)
 
 
 def compile_in_background(

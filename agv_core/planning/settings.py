@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from agv_core.codegen import CODEGEN_MODES, Codegen
 from agv_core.planning.budget import BUDGETS, Budget
-from agv_core.planning.codegen import CODEGEN_MODES, Codegen
 from agv_core.vehicle.checks import (
     require_finite,
     require_non_negative,
@@ -135,7 +135,7 @@ class PlannerSettings:
       and the previous multipliers);
       ``guess_tolerance``: a previous solution is used only if it leaves the new sub-regions by
       at most this [m].
-    - ``codegen``: how IPOPT evaluates the NLP's functions (``agv_core.planning.codegen``):
+    - ``codegen``: how IPOPT evaluates the NLP's functions (``agv_core.codegen``):
       "off" interpreted; "on" compiled C, each shape's library compiled before the run starts
       (``Planner.warm_up``) or before its first solve, and cached on disk; "background" the
       same library compiled in a background thread while interpreted functions serve (the web

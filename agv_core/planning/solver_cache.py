@@ -5,7 +5,7 @@ symbolic type, the code path): nothing that changes between replans. A cap in wo
 becomes IPOPT's ``max_iter`` (``budget.iterations_within``), one in wall seconds its
 ``max_wall_time``. ``builds`` counts solver constructions. ``symbolic`` is "SX" (the default),
 "MX" or "MX+expand" (MX graph expanded to SX by nlpsol), kept for the tuning measurements in
-docs/planner.md. ``codegen`` ("off", "on", "background", ``agv_core.planning.codegen``) says
+docs/planner.md. ``codegen`` ("off", "on", "background", ``agv_core.codegen``) says
 whether an SX solver evaluates its NLP functions interpreted or from a compiled library.
 """
 
@@ -17,9 +17,9 @@ from pathlib import Path
 
 import casadi as ca
 
+from agv_core.codegen import Codegen, Libraries, nlp_functions
 from agv_core.planning.background import compile_in_background
 from agv_core.planning.budget import Budget, iterations_within
-from agv_core.planning.codegen import Codegen, Libraries
 from agv_core.planning.ocp import MultiPhaseOCP, OCPShape
 from agv_core.vehicle.params import VehicleParams
 
@@ -160,9 +160,9 @@ class SolverCache:
             self.loaded.add(key)
         return solver
 
-    def _generator(self, shape: OCPShape) -> ca.Function:
-        """An nlpsol of this shape's NLP, only to generate its functions' C source."""
-        return ca.nlpsol("generate", "ipopt", self.ocp(shape).nlp, {"expand": True})
+    def _generator(self, shape: OCPShape) -> list[ca.Function]:
+        """The functions of an nlpsol of this shape's NLP, to generate their C source."""
+        return nlp_functions(ca.nlpsol("generate", "ipopt", self.ocp(shape).nlp, {"expand": True}))
 
 
 def _library_name(shape: OCPShape) -> str:

@@ -161,9 +161,9 @@ class Simulation:
             raise ValueError(f"mode must be 'variable' or 'constant', got {mode!r}")
         self.scenario = scenario
         self.mode: Mode = mode
-        self.plant = Plant(plant_params)
-        self.vehicle = self.plant.params.vehicle
         settings = replace(scenario.planner_settings(planner_settings), mode=mode)
+        self.plant = Plant(plant_params, codegen=settings.codegen)
+        self.vehicle = self.plant.params.vehicle
         self.planner = Planner(settings, self.vehicle, cache=shared_cache(self.vehicle))
         self.planner.warm_up()
         self.region_settings = vehicle_region_settings(

@@ -17,8 +17,8 @@ from typing import Any
 import tomli_w
 from shapely.geometry import Polygon
 
+from agv_core.codegen import CODEGEN_MODES
 from agv_core.planning.budget import BUDGETS
-from agv_core.planning.codegen import CODEGEN_MODES
 from agv_core.planning.settings import INTEGER_FIELDS, PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams

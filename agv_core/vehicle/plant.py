@@ -1,7 +1,11 @@
 """The 14-DoF plant: integrates the CasADi model with fixed-step RK4 and shifts gears.
 
-One call of the compiled step function advances ``PlantParams.control_period`` (20 ms by default:
-twenty 1 ms RK4 steps); Python only runs between calls, for the shift schedule and bookkeeping.
+One call of the step function advances ``PlantParams.control_period`` (20 ms by default: twenty
+1 ms RK4 steps); Python only runs between calls, for the shift schedule and bookkeeping. With
+``codegen = "on"`` the step function is generated C, compiled once into the per-user cache
+(``agv_core.codegen``) and loaded on later runs; it computes the same numbers as the
+interpreted one, bit for bit. "background" loads a library already in the cache and never
+compiles (the web app, which must start at once).
 """
 
 from __future__ import annotations
@@ -9,9 +13,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
-from agv_core.vehicle.plant_model import IDX, N_STATE, OUT, RPM, geometry, step_function
+from agv_core.codegen import Codegen, Libraries
+from agv_core.vehicle.plant_model import (
+    IDX,
+    N_STATE,
+    OUT,
+    RPM,
+    folded_step_function,
+    geometry,
+    step_function,
+)
 from agv_core.vehicle.plant_params import PlantParams
 
 WHEELS = ("fl", "fr", "rl", "rr")
@@ -90,9 +104,19 @@ class PlantState:
 class Plant:
     """The 14-DoF truck. ``step`` advances one control period with inputs held."""
 
-    def __init__(self, params: PlantParams | None = None) -> None:
+    def __init__(
+        self,
+        params: PlantParams | None = None,
+        codegen: Codegen = "off",
+        libraries: Libraries | None = None,
+    ) -> None:
         self.params = params or PlantParams()
-        self._step = step_function(self.params)
+        self.compiled = False
+        if codegen != "off":
+            folded = folded_step_function(self.params)
+            self._step, self.compiled = compiled(folded, codegen, libraries or Libraries())
+        if not self.compiled:
+            self._step = step_function(self.params)
         self._geometry = geometry(self.params)
         self.reset(0.0, 0.0, 0.0, 0.0)
 
@@ -177,3 +201,15 @@ class Plant:
             front_offset=self.params.vehicle.L_f,
             overturn_angle=self.params.suspension.body_stop,
         )
+
+
+def compiled(function: ca.Function, codegen: Codegen, libraries: Libraries) -> tuple:
+    """(the function loaded from its compiled library, True), or (``function``, False) when
+    there is none ("background" never compiles; no compiler: one warning line). The plant's
+    step compiles in seconds, so "on" compiles it right here."""
+    path = libraries.path_of_function(function)
+    if codegen == "on" and not libraries.ready(path) and libraries.available:
+        libraries.compile_now([(path, [function])])
+    if not libraries.ready(path):
+        return function, False
+    return ca.external(function.name(), str(path)), True

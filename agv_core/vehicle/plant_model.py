@@ -234,6 +234,49 @@ def step_function(p: PlantParams) -> ca.Function:
     )
 
 
+def folded_step_function(p: PlantParams) -> ca.Function:
+    """``step_function`` with one RK4 substep as its own function, called ``p.substeps`` times
+    (``fold``) instead of unrolled: the same operations in the same order, so the same numbers
+    bit for bit, but generated C a sixtieth the size (seconds to compile, not minutes). Slower
+    interpreted (MX), so it is the form that gets compiled."""
+    xs = ca.SX.sym("x", N_STATE)
+    us = ca.SX.sym("u", len(INPUT_NAMES))
+    n_total = ca.SX.sym("n_total")
+    derivative, outputs = rhs_and_outputs(xs, us, n_total, p)
+    f = ca.Function("f", [xs, us, n_total], [derivative])
+    loads = ca.Function("loads", [xs], [outputs[:4]])
+    h = p.dt
+    carried = ca.SX.sym("x_and_fz_min", N_STATE + 4)  # the state and the smallest loads so far
+    state = carried[:N_STATE]
+    k1 = f(state, us, n_total)
+    k2 = f(state + h / 2 * k1, us, n_total)
+    k3 = f(state + h / 2 * k2, us, n_total)
+    k4 = f(state + h * k3, us, n_total)
+    state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    substep = ca.Function(
+        "plant_substep",
+        [carried, us, n_total],
+        [ca.vertcat(state, ca.fmin(carried[N_STATE:], loads(state)))],
+        {"cse": True},
+    )
+    x0 = ca.MX.sym("x0", N_STATE)
+    u = ca.MX.sym("u", len(INPUT_NAMES))
+    n = ca.MX.sym("n_total")
+    n_sub = p.substeps
+    end = substep.fold(n_sub)(
+        ca.vertcat(x0, loads(x0)), ca.repmat(u, 1, n_sub), ca.repmat(n, 1, n_sub)
+    )
+    x_next = end[:N_STATE]
+    out = ca.Function("out", [xs, us, n_total], [outputs])(x_next, u, n)
+    return ca.Function(
+        "plant_step_folded",
+        [x0, u, n],
+        [x_next, end[N_STATE:], out],
+        ["x", "u", "n_total"],
+        ["x_next", "F_z_min", "outputs"],
+    )
+
+
 def output_function(p: PlantParams) -> ca.Function:
     """``outputs(x, u, n_total)`` at one state, without integrating."""
     xs = ca.SX.sym("x", N_STATE)

@@ -9,8 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from agv_core.codegen import Libraries, find_compiler
 from agv_core.planning import Goal, Planner, PlanningState, SolverCache
-from agv_core.planning.codegen import Libraries, find_compiler
 from agv_core.vehicle.params import VehicleParams
 from tests.planning.conftest import NORTH, TEST_SETTINGS, corridor_north
 
@@ -74,7 +74,7 @@ def test_without_a_compiler_everything_is_interpreted_and_one_line_says_so(
     tmp_path, interpreted, caplog
 ):
     cache = SolverCache(VehicleParams(), Libraries(tmp_path, compiler=None, find=False))
-    with caplog.at_level(logging.WARNING, logger="agv_core.planning.codegen"):
+    with caplog.at_level(logging.WARNING, logger="agv_core.codegen"):
         planner = Planner(replace(SMALL, codegen="on"), cache=cache)
         planner.warm_up([1])
         got = plan_once(cache, "on")

@@ -44,7 +44,7 @@ Codegen = Literal["off", "on", "background"]
 CODEGEN_MODES: tuple[Codegen, ...] = ("off", "on", "background")
 FLAGS = ("-O1", "-fPIC", "-shared")  # no -march, no -ffast-math: same arithmetic as the VM
 COMPILE_TIMEOUT_S = 1800.0
-LOG = logging.getLogger("agv_core.planning.codegen")
+LOG = logging.getLogger("agv_core.codegen")
 
 
 def cache_folder() -> Path:
@@ -115,12 +115,17 @@ class Libraries:
         return self.compiler is not None
 
     def path_of(self, name: str, nlp: dict) -> Path:
-        digest = hashlib.sha256(
-            "\n".join(
-                (nlp_digest(nlp), ca.__version__, self._version, " ".join(self.flags))
-            ).encode()
-        ).hexdigest()[:20]
-        return self.folder / f"{name}-{digest}.so"
+        """Where the library of this NLP's functions lives."""
+        return self._path(name, nlp_digest(nlp))
+
+    def path_of_function(self, function: ca.Function) -> Path:
+        """Where the library of one plain function lives."""
+        digest = hashlib.sha256(function.serialize().encode()).hexdigest()
+        return self._path(function.name(), digest)
+
+    def _path(self, name: str, digest: str) -> Path:
+        key = "\n".join((digest, ca.__version__, self._version, " ".join(self.flags)))
+        return self.folder / f"{name}-{hashlib.sha256(key.encode()).hexdigest()[:20]}.so"
 
     def ready(self, path: Path) -> bool:
         return path.is_file()
@@ -129,36 +134,33 @@ class Libraries:
         return path in self._failed
 
     def compile_now(
-        self, paths_and_solvers: list[tuple[Path, ca.Function]], workers: int | None = None
+        self, libraries: list[tuple[Path, list[ca.Function]]], workers: int | None = None
     ) -> None:
-        """Compile the missing libraries of these (path, any nlpsol of the NLP), by default
-        on all cores."""
-        jobs = self._sources(paths_and_solvers)
+        """Compile the missing libraries of these (path, functions in it), by default on all
+        cores (``nlp_functions`` gives an nlpsol's)."""
+        jobs = self._sources(libraries)
         if not jobs:
             return
         workers = max(1, min(len(jobs), workers or os.cpu_count() or 1))
         with ThreadPoolExecutor(workers) as pool:
             list(pool.map(lambda job: self._compile(*job), jobs))
 
-    def _sources(
-        self, paths_and_solvers: list[tuple[Path, ca.Function]]
-    ) -> list[tuple[Path, Path]]:
+    def _sources(self, libraries: list[tuple[Path, list[ca.Function]]]) -> list[tuple[Path, Path]]:
         """Generate the C source of every library not there, not failed and not queued."""
         if not self.available:
             return []
         jobs: list[tuple[Path, Path]] = []
         self.folder.mkdir(parents=True, exist_ok=True)
         _sweep(self.folder)
-        for path, solver in paths_and_solvers:
+        for path, functions in libraries:
             with self._lock:
                 skip = self.ready(path) or path in self._failed
             if skip or any(path == queued for queued, _ in jobs):
                 continue
             stem = f"src_{os.getpid()}_{threading.get_ident()}_{path.stem.replace('-', '_')}"
             generator = ca.CodeGenerator(stem, {"with_header": False})
-            generator.add(solver.oracle())
-            for name in solver.get_function():
-                generator.add(solver.get_function(name))
+            for function in functions:
+                generator.add(function)
             source = Path(generator.generate(str(self.folder) + os.sep))
             jobs.append((path, source))
         return jobs
@@ -176,6 +178,11 @@ class Libraries:
         finally:
             source.unlink(missing_ok=True)
             partial.unlink(missing_ok=True)
+
+
+def nlp_functions(solver: ca.Function) -> list[ca.Function]:
+    """What ``nlpsol`` loads from a library: the NLP (its oracle) and the functions it made."""
+    return [solver.oracle(), *(solver.get_function(name) for name in solver.get_function())]
 
 
 def _sweep(folder: Path) -> None:
