@@ -3,7 +3,8 @@
 Runs ``bench/solve_time.py`` (its default drive) once per configuration and round, the
 configurations taking turns so that a change of the machine's load hits all of them alike, and
 prints a Markdown table of the medians over the rounds of step p95, step max, converged share and
-ms per IPOPT iteration, with ratios to the interpreted serial planner. ``--baseline DIR`` adds a
+ms per IPOPT iteration, with ratios to the interpreted serial planner taken within each round
+(so that a load that drifts between rounds cancels) and then their median. ``--baseline DIR`` adds a
 checkout of another commit (its own ``bench/solve_time.py``, default options). The compiled
 libraries must be in the cache already (one ``solve_time.py --codegen on`` run makes them), or
 the first "on" run pays for the compile.
@@ -66,18 +67,22 @@ def main(argv: list[str] | None = None) -> int:
         name: {k: statistics.median(r[k] for r in rs) for k in (*KEYS, "ms_per_iteration")}
         for name, rs in results.items()
     }
-    ref = table[REFERENCE]
-    print(f"{args.rounds} alternating rounds, medians; ratio = reference / this "
-          f"(reference: {REFERENCE})\n")  # fmt: skip
+    ref = results[REFERENCE]
+    for name, rs in results.items():  # ratios within each round, then their median
+        for k in ("step_p95_s", "step_max_s", "ms_per_iteration"):
+            ratios = [a[k] / b[k] for a, b in zip(ref, rs, strict=True)]
+            table[name][f"{k}_ratio"] = statistics.median(ratios)
+    print(f"{args.rounds} alternating rounds; values: medians over the rounds; ratios: "
+          f"{REFERENCE} / this, within each round, then their median\n")  # fmt: skip
     print("| configuration | step p95 s | step max s | converged | ms/iteration | p95 ratio | "
-          "max ratio |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|")
+          "max ratio | ms/iteration ratio |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
     for name, row in table.items():
         print(
             f"| {name} | {row['step_p95_s']:.3f} | {row['step_max_s']:.3f} | "
             f"{row['converged_share']:.3f} | {row['ms_per_iteration']:.2f} | "
-            f"{ref['step_p95_s'] / row['step_p95_s']:.2f} | "
-            f"{ref['step_max_s'] / row['step_max_s']:.2f} |"
+            f"{row['step_p95_s_ratio']:.2f} | {row['step_max_s_ratio']:.2f} | "
+            f"{row['ms_per_iteration_ratio']:.2f} |"
         )
     if args.json:
         args.json.write_text(json.dumps({"medians": table, "runs": results}, indent=1))

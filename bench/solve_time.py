@@ -13,7 +13,11 @@ the LIDAR data processor (``agv_core.regions.process``), exactly as the closed l
 
 Prints, per replanning step (all candidates together) and per OCP, median / p95 / max solve
 time (wall clock), the step's solver work (work seconds, docs/planner.md), IPOPT iteration
-counts and the share of OCPs that converged. ``--budget wall`` caps the solves by wall time.
+counts and the share of OCPs that converged. ``--budget wall`` caps the solves by wall time;
+``--codegen on`` evaluates the NLP functions from compiled libraries (compiled before the drive
+on a first run, then loaded from the cache; the warm-up time and the cache's size are printed);
+``--workers N`` solves the candidates on N worker processes; ``--solver`` names the NLP solver
+(IPOPT only so far). bench/levers.py compares these levers (docs/performance.md).
 Targets (2-core machine): step p95 <= 0.25 s, no step over 0.5 s, converged share >= 0.99.
 The authors' MATLAB planner took 0.70 s per OCP (formulation.md section 5).
 

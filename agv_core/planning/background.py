@@ -1,9 +1,10 @@
-"""Compiling NLP libraries in a separate, low-priority process (``codegen = "background"``).
+"""Compiling libraries in a separate, low-priority process (``codegen = "background"``).
 
-The process builds the OCPs of the given shapes itself, generates their C source and compiles
-it into the cache folder, one shape after the other on one core, at the lowest CPU priority:
-the planner's process keeps its core and never shares a CasADi object with another thread.
-A library appears under its final name only when complete (``Libraries._compile``).
+The process builds the OCPs of the given shapes (or the plant's step function) itself,
+generates their C source and compiles it into the cache folder, one after the other on one
+core, at the lowest CPU priority: the planner's process keeps its core and never shares a
+CasADi object with another thread. A library appears under its final name only when complete
+(``Libraries._compile``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,10 @@ import casadi as ca
 from agv_core.codegen import Libraries, nlp_functions
 from agv_core.planning.ocp import MultiPhaseOCP, OCPShape
 from agv_core.vehicle.params import VehicleParams
+from agv_core.vehicle.plant_model import folded_step_function
+from agv_core.vehicle.plant_params import PlantParams
+
+_PLANTS_REQUESTED: set[PlantParams] = set()
 
 
 def _compile_shapes(
@@ -49,6 +54,32 @@ def compile_in_background(
         target=_compile_shapes,
         args=(vehicle, shapes, names, libraries.folder, libraries.compiler, libraries.flags),
         name="agv-codegen",
+        daemon=True,
+    )
+    process.start()
+    return process
+
+
+def _compile_plant(
+    params: PlantParams, folder: Path, compiler: str, flags: tuple[str, ...]
+) -> None:
+    with contextlib.suppress(OSError):
+        os.nice(19)
+    libraries = Libraries(folder, compiler, flags)
+    step = folded_step_function(params)
+    libraries.compile_now([(libraries.path_of_function(step), [step])], workers=1)
+
+
+def compile_plant_in_background(libraries: Libraries, params: PlantParams) -> BaseProcess | None:
+    """Start a process compiling the plant's step (once per process and parameters); the next
+    ``Plant(params, codegen="background")`` loads it. None if nothing was started."""
+    if params in _PLANTS_REQUESTED or not libraries.available or mp.current_process().daemon:
+        return None
+    _PLANTS_REQUESTED.add(params)
+    process = mp.get_context("spawn").Process(
+        target=_compile_plant,
+        args=(params, libraries.folder, libraries.compiler, libraries.flags),
+        name="agv-codegen-plant",
         daemon=True,
     )
     process.start()

@@ -11,6 +11,8 @@ whether an SX solver evaluates its NLP functions interpreted or from a compiled 
 
 from __future__ import annotations
 
+import logging
+import multiprocessing as mp
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +24,8 @@ from agv_core.planning.background import compile_in_background
 from agv_core.planning.budget import Budget, iterations_within
 from agv_core.planning.ocp import MultiPhaseOCP, OCPShape
 from agv_core.vehicle.params import VehicleParams
+
+LOG = logging.getLogger("agv_core.codegen")
 
 
 @dataclass(frozen=True)
@@ -117,10 +121,15 @@ class SolverCache:
     def _request(self, shapes: list[OCPShape]) -> None:
         """Start a background process compiling these shapes (each shape once)."""
         shapes = [s for s in shapes if s not in self._requested]
-        if shapes and self.libraries.available:
+        # A worker process (a daemon) may not start processes: it waits for its parent's.
+        if shapes and self.libraries.available and not mp.current_process().daemon:
             self._requested.update(shapes)
             names = [_library_name(s) for s in shapes]
-            process = compile_in_background(self.libraries, self.vehicle, shapes, names)
+            try:
+                process = compile_in_background(self.libraries, self.vehicle, shapes, names)
+            except OSError as error:
+                LOG.warning("agv-mpc: no background compile (%s): interpreted", error)
+                return
             self.compiling.append(process)
 
     def wait(self) -> None:
@@ -139,7 +148,7 @@ class SolverCache:
                 if self.libraries.ready(path):
                     return self._keep(key, _build(ocp, key, path), loaded=True)
                 if found is not None:  # still compiling in the background
-                    if not any(p.is_alive() for p in self.compiling):
+                    if self.compiling and not any(p.is_alive() for p in self.compiling):
                         self.interim.discard(key)  # the compile failed: stay interpreted
                     return found
                 if key.codegen == "on" and self.libraries.available:

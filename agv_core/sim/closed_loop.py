@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 
+from agv_core.planning.background import compile_plant_in_background
 from agv_core.planning.halfplanes import union_test
 from agv_core.planning.plan import Goal, Plan, PlanningState
 from agv_core.planning.planner import Planner
@@ -163,6 +164,9 @@ class Simulation:
         self.mode: Mode = mode
         settings = replace(scenario.planner_settings(planner_settings), mode=mode)
         self.plant = Plant(plant_params, codegen=settings.codegen)
+        if settings.codegen == "background" and not self.plant.compiled:
+            compile_plant_in_background(shared_cache(self.plant.params.vehicle).libraries,
+                                        self.plant.params)  # fmt: skip
         self.vehicle = self.plant.params.vehicle
         self.planner = Planner(settings, self.vehicle, cache=shared_cache(self.vehicle))
         self.planner.warm_up()
