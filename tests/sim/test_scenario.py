@@ -72,6 +72,13 @@ def test_the_budget_is_work_unless_the_file_asks_for_wall():
     assert wall.with_planner(budget="work").planner_settings().budget == "work"
 
 
+def test_codegen_is_off_unless_the_file_asks_for_it():
+    assert sc.parse(GOOD).planner_settings().codegen == "off"
+    on = sc.parse(GOOD.replace("w_t = 0.1", 'w_t = 0.1\ncodegen = "on"'))
+    assert on.planner_settings().codegen == "on"
+    assert sc.parse(sc.dumps(on)) == on
+
+
 def test_name_defaults_to_the_file_stem(tmp_path):
     path = tmp_path / "my_field.toml"
     path.write_text(GOOD.replace('name = "demo"\n', ""))
@@ -109,6 +116,7 @@ def _bad(text: str) -> sc.ScenarioError:
         ("w_t = 0.1", "w_t = -0.1", "planner"),
         ("w_t = 0.1", 'budget = "cpu"', "planner.budget"),
         ("w_t = 0.1", "budget = 1", "planner.budget"),
+        ("w_t = 0.1", 'codegen = "fast"', "planner.codegen"),
         ("max_time = 45.0", "max_time = 45.0\nsteps = 3", "sim.steps"),
         ("[lidar]\nrange = 90.0", "[lidar]\nrange = 90.0\nfov = 1", "lidar.fov"),
     ],
