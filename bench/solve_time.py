@@ -13,7 +13,11 @@ the LIDAR data processor (``agv_core.regions.process``), exactly as the closed l
 
 Prints, per replanning step (all candidates together) and per OCP, median / p95 / max solve
 time (wall clock), the step's solver work (work seconds, docs/planner.md), IPOPT iteration
-counts and the share of OCPs that converged. ``--budget wall`` caps the solves by wall time.
+counts and the share of OCPs that converged. ``--budget wall`` caps the solves by wall time;
+``--codegen on`` evaluates the NLP functions from compiled libraries (compiled before the drive
+on a first run, then loaded from the cache; the warm-up time and the cache's size are printed);
+``--workers N`` solves the candidates on N worker processes; ``--solver`` names the NLP solver
+(IPOPT only so far). bench/levers.py compares these levers (docs/performance.md).
 Targets (2-core machine): step p95 <= 0.25 s, no step over 0.5 s, converged share >= 0.99.
 The authors' MATLAB planner took 0.70 s per OCP (docs/vehicle.md, "Parameters").
 
@@ -25,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +39,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # before casadi loads its BLAS
 import numpy as np
 from shapely.geometry import Polygon, box
 
+from agv_core.codegen import cache_folder, cache_size
 from agv_core.planning import (
     ConvexRegion,
     Goal,
@@ -53,6 +59,7 @@ from agv_core.vehicle.params import VehicleParams
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
 GUESSES = ("shifted", "rephased", "polyline", "none")
+SOLVERS = ("ipopt",)
 NORTH = np.pi / 2
 
 # The gate field: walls across x in [-45, 45] at these y (near face), with two gaps each.
@@ -265,6 +272,7 @@ def settings_from(args: argparse.Namespace) -> PlannerSettings:
         warm_solve_time_cap=args.warm_cap,
         solve_time_cap=args.cold_cap,
         ipopt=tuple(ipopt.items()),
+        codegen=args.codegen,
     )
 
 
@@ -299,6 +307,13 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--symbolic", choices=("SX", "MX", "MX+expand"), default="SX")
     parser.add_argument("--workers", type=int, default=0, help="worker processes (0: serial)")
     parser.add_argument(
+        "--codegen",
+        choices=("off", "on"),
+        default=d.codegen,
+        help="compiled NLP functions (on: compiled before the drive, cached on disk)",
+    )
+    parser.add_argument("--solver", choices=SOLVERS, default="ipopt", help="NLP solver")
+    parser.add_argument(
         "--budget",
         choices=("work", "wall"),
         default=d.budget,
@@ -320,7 +335,9 @@ def main(argv: list[str] | None = None) -> int:
     planner = Planner(settings, VEHICLE, symbolic=args.symbolic, executor=executor)
     names = list(FIELDS) if args.field == "all" else [args.field]
     try:
+        t0 = time.perf_counter()
         planner.warm_up()
+        warm_up_s = time.perf_counter() - t0
         plans = {name: drive(planner, FIELDS[name](), args.steps, args.seed) for name in names}
     finally:
         if executor is not None:
@@ -330,10 +347,15 @@ def main(argv: list[str] | None = None) -> int:
             print_table(name, summarise(field_plans))
     summary = summarise([p for field_plans in plans.values() for p in field_plans])
     print_table(" + ".join(names), summary)
+    n_libraries, n_bytes = cache_size()
+    print(f"warm-up (solver builds, with --codegen on the compiles) {warm_up_s:.1f} s")
+    print(f"compiled-library cache {cache_folder()}: {n_libraries} files, {n_bytes / 1e6:.1f} MB")
     print("anchor: the authors' MATLAB planner, 0.70 s per OCP (1.54 s for its first)")
     if args.json:
         keys = ("step_p50_s", "step_p95_s", "step_max_s", "ocp_p50_s", "converged_share")
-        args.json.write_text(json.dumps({k: summary[k] for k in keys} | {"detail": summary}))
+        extra = {"warm_up_s": warm_up_s, "cache_files": n_libraries, "cache_bytes": n_bytes}
+        out = {k: summary[k] for k in keys} | extra | {"detail": summary}
+        args.json.write_text(json.dumps(out))
     return 0
 
 
