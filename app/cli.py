@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import sys
 from pathlib import Path
@@ -249,6 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
 def _exit_now(status: int) -> NoReturn:
     """Exit without the interpreter's teardown (over a second for CasADi's and SciPy's modules):
     every ``finally`` has run by now, so the results on disk are whole."""
+    for child in multiprocessing.active_children():  # background compiles, solver workers
+        child.terminate()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(status)

@@ -10,8 +10,10 @@ CasADi object with another thread. A library appears under its final name only w
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import multiprocessing as mp
 import os
+import signal
 from multiprocessing.process import BaseProcess
 from pathlib import Path
 
@@ -24,6 +26,29 @@ from agv_core.vehicle.plant_model import folded_step_function
 from agv_core.vehicle.plant_params import PlantParams
 
 _PLANTS_REQUESTED: set[PlantParams] = set()
+_SHAPES_REQUESTED: set[tuple[VehicleParams, OCPShape, Path]] = set()
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal this process gets when its parent dies
+
+
+def _detach() -> None:
+    """Run at the lowest priority, hold none of the parent's terminal or pipes (a caller that
+    reads the parent's output to its end must not wait for a compile), and die with the parent
+    (Linux; elsewhere the process ends when its compile does)."""
+    with contextlib.suppress(OSError):
+        os.nice(19)
+    devnull = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(devnull, fd)
+    os.close(devnull)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
+
+
+def unrequested(vehicle: VehicleParams, shapes: list[OCPShape], folder: Path) -> list[OCPShape]:
+    """The shapes no background process of this process compiles yet; marks them requested."""
+    fresh = [s for s in shapes if (vehicle, s, folder) not in _SHAPES_REQUESTED]
+    _SHAPES_REQUESTED.update((vehicle, s, folder) for s in fresh)
+    return fresh
 
 
 def _compile_shapes(
@@ -34,8 +59,7 @@ def _compile_shapes(
     compiler: str,
     flags: tuple[str, ...],
 ) -> None:
-    with contextlib.suppress(OSError):
-        os.nice(19)
+    _detach()
     libraries = Libraries(folder, compiler, flags)
     for shape, name in zip(shapes, names, strict=True):
         nlp = MultiPhaseOCP(shape, vehicle).nlp
@@ -63,8 +87,7 @@ def compile_in_background(
 def _compile_plant(
     params: PlantParams, folder: Path, compiler: str, flags: tuple[str, ...]
 ) -> None:
-    with contextlib.suppress(OSError):
-        os.nice(19)
+    _detach()
     libraries = Libraries(folder, compiler, flags)
     step = folded_step_function(params)
     libraries.compile_now([(libraries.path_of_function(step), [step])], workers=1)

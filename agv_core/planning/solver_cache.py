@@ -20,7 +20,7 @@ from pathlib import Path
 import casadi as ca
 
 from agv_core.codegen import Codegen, Libraries, nlp_functions
-from agv_core.planning.background import compile_in_background
+from agv_core.planning.background import compile_in_background, unrequested
 from agv_core.planning.budget import Budget, iterations_within
 from agv_core.planning.ocp import MultiPhaseOCP, OCPShape
 from agv_core.vehicle.params import VehicleParams
@@ -76,7 +76,6 @@ class SolverCache:
         self.interim: set[SolverKey] = set()
         self.loaded: set[SolverKey] = set()  # keys served from a compiled library
         self.compiling: list = []  # background compiling processes
-        self._requested: set[OCPShape] = set()
         self._lock = threading.RLock()
 
     @property
@@ -120,10 +119,11 @@ class SolverCache:
 
     def _request(self, shapes: list[OCPShape]) -> None:
         """Start a background process compiling these shapes (each shape once)."""
-        shapes = [s for s in shapes if s not in self._requested]
         # A worker process (a daemon) may not start processes: it waits for its parent's.
-        if shapes and self.libraries.available and not mp.current_process().daemon:
-            self._requested.update(shapes)
+        if not self.libraries.available or mp.current_process().daemon:
+            return
+        shapes = unrequested(self.vehicle, shapes, self.libraries.folder)
+        if shapes:
             names = [_library_name(s) for s in shapes]
             try:
                 process = compile_in_background(self.libraries, self.vehicle, shapes, names)
