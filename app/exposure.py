@@ -19,7 +19,9 @@ handlers and its upload buffers, ``ClientHandle._websock_connection``. The packa
 
 from __future__ import annotations
 
+import contextlib
 import http
+import io
 import ipaddress
 import socket
 import threading
@@ -30,6 +32,8 @@ from urllib.parse import urlsplit
 import viser
 import websockets.asyncio.server
 from viser import _messages as messages
+
+from app.page import page_response
 
 MAX_UPLOAD_BYTES = 2 * 1024 * 1024  # a scenario file is a few kB
 MAX_UPLOAD_PARTS = 64  # the browser sends 512 KiB parts: 4 for the largest upload allowed
@@ -140,13 +144,17 @@ def _is_loopback_literal(host: str) -> bool:
 def _checking_origin(
     original: Callable | None, policy: OriginPolicy, on_refused: Callable[[str], None]
 ) -> Callable:
-    """viser's ``process_request`` behind an Origin check: a refused request gets 403."""
+    """viser's ``process_request`` behind an Origin check: a refused request gets 403; the
+    page itself is the planner's (app/page.py)."""
 
     def process_request(connection, request):
         origins = request.headers.get_all("Origin")
         if not policy.allows(origins):
             on_refused(", ".join(origins))
             return connection.respond(http.HTTPStatus.FORBIDDEN, "Origin not allowed\n")
+        page = page_response(request)
+        if page is not None:
+            return page
         return None if original is None else original(connection, request)
 
     return process_request
@@ -177,7 +185,9 @@ def start_viser(
     with _START_LOCK:
         websockets.asyncio.server.serve = serve
         try:
-            server = viser.ViserServer(host=host, port=port)
+            # viser prints its own URL banner; the planner prints its URL once it is ready
+            with contextlib.redirect_stdout(io.StringIO()):
+                server = viser.ViserServer(host=host, port=port, verbose=False)
         finally:
             websockets.asyncio.server.serve = original
     if not wrapped:

@@ -31,6 +31,7 @@ MODES = ("variable", "constant")
 RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
 SPEED_RANGE = (0.25, 4.0, 0.25)  # playback speed: low, high, step
 U_THRESHOLD_RANGE = (5.0, 29.0, 0.5)
+PLAY_HINT = "**Press Play** to start the run (or **Step** for one replanning cycle)."
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,7 @@ class Panel:
         self._showing = False
         gui = server.gui
         with gui.add_folder("Run"):
+            self.hint = gui.add_markdown(PLAY_HINT)
             buttons = gui.add_button_group("", RUN_BUTTONS)
             buttons.on_click(self._on(lambda n, e: self._run_button(e.target.value, n)))
             self.mode = gui.add_dropdown("Mode", MODES, initial_value=runner.sim.mode)
@@ -251,6 +253,9 @@ class Panel:
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
         self.readout.content = readout(view)
+        at_start = view.t == 0.0 and view.cycle == 0 and not view.playing
+        if self.hint.visible != at_start:
+            self.hint.visible = at_start
         key = (round(view.t * PLOT_HZ), view.cycle)
         if key == self._plotted or not view.history:
             return

@@ -35,6 +35,7 @@ from app.exposure import (
     refuse_share_requests,
     start_viser,
 )
+from app.page import LOADING
 from app.panel import Panel
 from app.refusal import Notify, RefusedError
 from app.runner import Runner
@@ -127,6 +128,8 @@ class PlannerApp:
         except Exception:  # an unguarded server must not stay up
             self.server.stop()
             raise
+        self.ready = threading.Event()  # set once the first scene has been drawn
+        self._loading = self.server.gui.add_markdown(f"**{LOADING}**")
         self.catalogue = Catalogue()
         label = self.catalogue.label_of(scenario) or self.catalogue.add_given(scenario)
         scenario = self._budgeted(scenario)
@@ -195,6 +198,9 @@ class PlannerApp:
         self.scene.show_field(view.scenario)
         self.scene.update(view)
         self.panel.update(view)
+        if not self.ready.is_set():
+            self._loading.remove()
+            self.ready.set()
         if self.panel.follow.value and view.playing:
             s = view.state
             for client in self.server.get_clients().values():
@@ -367,6 +373,7 @@ def serve(
     scenario = load(scenario_path or DEFAULT_SCENARIO)
     app = PlannerApp(scenario, mode, host, port, budget, allow_origins, share)
     app.start()
+    app.ready.wait()
     kind = app.runner.sim.planner.settings.budget
     print(
         f"agv serve: {scenario.name} ({mode} speed, {kind} budget) at {url(host, app.port)}",

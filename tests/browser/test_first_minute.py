@@ -1,0 +1,92 @@
+"""What a new user meets in the first minute, in Chromium: the loading message, the tab title,
+the Press Play hint; and ``agv serve`` printing its URL only once the page is ready."""
+
+import socket
+import subprocess
+import threading
+import urllib.request
+
+from playwright.sync_api import sync_playwright
+
+from agv_core.sim.scenario import load
+from app.headless import launch
+from app.page import LOADING, TITLE
+from app.panel import PLAY_HINT
+from app.server import DEFAULT_SCENARIO, PlannerApp
+from tests.browser.test_web_planner import wait_for
+from tests.cli import AGV
+
+HINT = PLAY_HINT.replace("**", "").split(" (")[0]  # "Press Play to start the run"
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_the_page_says_it_is_loading_then_press_play():
+    port = free_port()
+    built: list[PlannerApp] = []
+    errors: list[BaseException] = []
+
+    def build() -> None:
+        try:
+            app = PlannerApp(load(DEFAULT_SCENARIO), port=port)
+            app.start()
+            built.append(app)
+        except BaseException as exc:  # reported by the test below
+            errors.append(exc)
+
+    builder = threading.Thread(target=build)
+    builder.start()
+    try:
+        with sync_playwright() as p:
+            browser = launch(p)
+            page = browser.new_page(viewport={"width": 640, "height": 400})
+            wait_for(lambda: _answers(port), 60, "the server to listen")
+            page.goto(f"http://127.0.0.1:{port}")
+            assert page.title() == TITLE
+            # Shown from the first byte of the page until the planner is ready.
+            page.get_by_text(LOADING).first.wait_for(state="visible", timeout=30000)
+            builder.join(timeout=120)
+            assert not errors, errors
+            page.get_by_text(HINT).wait_for(state="visible", timeout=60000)
+            assert page.get_by_text(LOADING).count() == 0
+            assert page.title() == TITLE
+            built[0].runner.play()
+            page.get_by_text(HINT).wait_for(state="hidden", timeout=60000)
+            browser.close()
+    finally:
+        builder.join(timeout=120)
+        for app in built:
+            app.stop()
+
+
+def _answers(port: int) -> bool:
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+            return True
+    except OSError:
+        return False
+
+
+def test_serve_prints_only_its_own_url_line_once_the_page_is_ready():
+    process = subprocess.Popen(
+        [AGV, "serve", "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        line = process.stdout.readline()
+        assert line.startswith(
+            "agv serve: paper_s1 (variable speed, work budget) at http://127.0.0.1:"
+        )
+        url = line.rsplit(" ", 1)[1].strip()
+        with urllib.request.urlopen(url, timeout=30) as response:  # ready when printed
+            page = response.read().decode()
+        assert f"<title>{TITLE}</title>" in page and LOADING in page
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
