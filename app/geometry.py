@@ -11,6 +11,7 @@ from shapely.geometry import Polygon
 from agv_core.planning.plan import Trajectory
 from agv_core.regions.types import SafeRegion
 from agv_core.sensing.lidar import Scan
+from app import style
 
 OBSTACLE_HEIGHT = 2.5
 GROUND_MARGIN = 300.0  # [m] the ground grid is this much wider than the start-goal span
@@ -45,7 +46,7 @@ def ray_segments(scan: Scan, z: float = 0.6) -> tuple[np.ndarray, np.ndarray]:
     points[:, 0, :2] = (scan.x, scan.y)
     points[:, 1, :2] = end
     points[:, :, 2] = z
-    colours = np.where(scan.hit[:, None, None], [230, 40, 40], [120, 170, 240]).astype(np.uint8)
+    colours = np.where(scan.hit[:, None, None], style.RAY_HIT, style.RAY_MISS).astype(np.uint8)
     return points, np.broadcast_to(colours, (n, 2, 3)).copy()
 
 

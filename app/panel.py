@@ -20,6 +20,7 @@ import viser.uplot
 
 from agv_core.planning.settings import PlannerSettings
 from app.catalogue import SCENARIOS
+from app.legend import U_THRESHOLD_HINT, legend_html, weight_hint
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import Runner, View
 
@@ -103,10 +104,14 @@ class Panel:
                 lambda v: in_range("Playback speed", v, *SPEED_RANGE[:2]),
                 lambda _n, v: runner.set_speed(v),
             )
+        with gui.add_folder("Legend", expand_by_default=False):
+            self.legend = gui.add_html(legend_html())
         with gui.add_folder("Readout"):
             self.readout = gui.add_markdown("starting...")
         with gui.add_folder("Cost and speed threshold"):
-            self.U_threshold = gui.add_slider("U_threshold [m/s]", *U_THRESHOLD_RANGE, 5.0)
+            self.U_threshold = gui.add_slider(
+                "U_threshold [m/s]", *U_THRESHOLD_RANGE, 5.0, hint=U_THRESHOLD_HINT
+            )
             self.U_threshold.value = _snapped(
                 runner.sim.planner.settings.U_threshold, self.U_threshold
             )
@@ -120,7 +125,12 @@ class Panel:
             for w in WEIGHT_SLIDERS:
                 value = getattr(runner.sim.planner.settings.weights, w.name)
                 handle = gui.add_slider(
-                    f"log10 {w.label}", w.low, w.high, 0.1, _clamped_log(value, w)
+                    f"log10 {w.label}",
+                    w.low,
+                    w.high,
+                    0.1,
+                    _clamped_log(value, w),
+                    hint=weight_hint(w.name),
                 )
                 self._checked(
                     handle,

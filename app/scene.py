@@ -17,21 +17,12 @@ import viser.transforms as vtf
 
 from agv_core.sim.scenario import Obstacle, Scenario
 from app import geometry as geo
+from app import style
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import View
+from app.style import REGION_STYLE, TRAJECTORY_STYLE
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
-REGION_STYLE = {  # colour, opacity
-    "chosen": ((255, 200, 40), 0.55),
-    "triangle": ((80, 140, 255), 0.30),
-    "opening": ((60, 200, 110), 0.30),
-    "infeasible": ((190, 190, 190), 0.15),
-}
-TRAJECTORY_STYLE = {  # colour, width in pixels
-    "chosen": ((255, 120, 0), 4.0),
-    "other": ((40, 110, 255), 2.0),
-    "failed": ((150, 150, 150), 1.0),
-}
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
 ObstacleClicked = Callable[[Obstacle, Notify], None]
@@ -69,12 +60,12 @@ class Scene:
             )
             for key, (colour, opacity) in REGION_STYLE.items()
         }
-        self.outlines = self._lines("/regions/outlines", (60, 60, 90), 1.0)
+        self.outlines = self._lines("/regions/outlines", style.OUTLINE, 1.0)
         self.candidates = {
             key: self._lines(f"/trajectories/{key}", colour, width)
             for key, (colour, width) in TRAJECTORY_STYLE.items()
         }
-        self.path = self._lines("/path", (20, 20, 20), 2.0)
+        self.path = self._lines("/path", style.PATH, 2.0)
         self.obstacles: list[tuple[viser.TransformControlsHandle, viser.MeshHandle]] = []
         self.origins: list[tuple[float, float]] = []
         self.drawn: tuple[Obstacle, ...] = ()
@@ -118,14 +109,14 @@ class Scene:
             self.goal = scene.add_line_segments(
                 "/goal/arrow",
                 geo.goal_arrow(g.x, g.y, g.phi_g),
-                (220, 0, 160),
+                style.GOAL,
                 thickness=5.0,
                 thickness_units="screen",
             )
             scene.add_icosphere(
                 "/goal/marker",
                 radius=g.tolerance,
-                color=(220, 0, 160),
+                color=style.GOAL,
                 position=(g.x, g.y, 0.0),
                 opacity=0.35,
             )
@@ -147,7 +138,7 @@ class Scene:
         vertices, faces = geo.prism(polygon, (c.x, c.y))
         vertices[:, 2] -= geo.OBSTACLE_HEIGHT + 0.5
         prism = self.server.scene.add_mesh_simple(
-            f"/obstacles/o{i}/prism", vertices, faces, color=(110, 110, 120)
+            f"/obstacles/o{i}/prism", vertices, faces, color=style.OBSTACLE
         )
         self.origins.append((c.x, c.y))
         drawn = (gizmo, obstacle, (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5))

@@ -124,3 +124,10 @@ def test_stepping_after_a_collision_does_not_crash(app):
     assert app.runner.view().outcome == "collision"
     app.runner.reset()
     wait_for(lambda: app.runner.sim.outcome == "running", what="reset to recover")
+
+
+def test_every_slider_has_a_tooltip_with_its_equation_and_default(app):
+    for w in WEIGHT_SLIDERS:
+        hint = app.panel.weights[w.name].hint
+        assert "Eq. (" in hint and "Default " in hint, w.name
+    assert "Eq. 11" in app.panel.U_threshold.hint

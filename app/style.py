@@ -1,0 +1,26 @@
+"""The colours and line widths of the scene, in one place: the scene draws with them and the
+panel's Legend names them."""
+
+from __future__ import annotations
+
+RGB = tuple[int, int, int]
+
+TRUCK: RGB = (92, 104, 60)  # the cab and bed of assets/truck.glb
+OBSTACLE: RGB = (110, 110, 120)
+RAY_HIT: RGB = (230, 40, 40)
+RAY_MISS: RGB = (120, 170, 240)
+REGION_STYLE: dict[str, tuple[RGB, float]] = {  # colour, opacity
+    "chosen": ((255, 200, 40), 0.55),
+    "triangle": ((80, 140, 255), 0.30),
+    "opening": ((60, 200, 110), 0.30),
+    "infeasible": ((190, 190, 190), 0.15),
+}
+OUTLINE: RGB = (60, 60, 90)
+TRAJECTORY_STYLE: dict[str, tuple[RGB, float]] = {  # colour, width in pixels
+    "chosen": ((255, 120, 0), 4.0),
+    "other": ((40, 110, 255), 2.0),
+    "failed": ((150, 150, 150), 1.0),
+}
+PATH: RGB = (20, 20, 20)
+GOAL: RGB = (220, 0, 160)
+GHOST: RGB = (150, 60, 220)  # the baseline run's driven path
