@@ -45,10 +45,11 @@ def test_the_page_says_it_is_loading_then_press_play():
             browser = launch(p)
             page = browser.new_page(viewport={"width": 640, "height": 400})
             wait_for(lambda: _answers(port), 60, "the server to listen")
-            page.goto(f"http://127.0.0.1:{port}")
+            response = page.goto(f"http://127.0.0.1:{port}")
             assert page.title() == TITLE
-            # Shown from the first byte of the page until the planner is ready.
-            page.get_by_text(LOADING).first.wait_for(state="visible", timeout=30000)
+            # In the page from its first byte, until the client replaces it with the panel,
+            # which says it too until the planner is ready (how long depends on the machine).
+            assert LOADING in response.text()
             builder.join(timeout=120)
             assert not errors, errors
             page.get_by_text(HINT).wait_for(state="visible", timeout=60000)
