@@ -38,16 +38,46 @@ def prism(polygon: Polygon, origin: tuple[float, float]) -> tuple[np.ndarray, np
     return vertices, np.asarray(mesh.faces, dtype=np.uint32)
 
 
-def ray_segments(scan: Scan, z: float = 0.6) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 2, 3) ray segments from the sensor, (N, 2, 3) colours: hits red, no-hits light blue."""
-    end = scan.points
+RAY_CHOICES = ("some", "all", "hits", "off")  # "some": every RAY_EVERY-th ray, hits marked
+RAY_EVERY = 8
+
+
+def shown_rays(scan: Scan, choice: str) -> np.ndarray:
+    """Indices of the rays drawn for a ``RAY_CHOICES`` choice."""
+    n = len(scan.points)
+    if choice == "all":
+        return np.arange(n)
+    if choice == "hits":
+        return np.flatnonzero(scan.hit)
+    if choice == "some":
+        return np.arange(0, n, RAY_EVERY)
+    return np.arange(0)
+
+
+def ray_segments(scan: Scan, choice: str = "all", z: float = 0.6) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2, 3) segments of the rays ``choice`` shows, (N, 2, 3) colours: hits red, no-hits
+    light blue. One degenerate segment when there are none (viser needs one)."""
+    keep = shown_rays(scan, choice)
+    if len(keep) == 0:
+        return np.zeros((1, 2, 3), dtype=np.float32), np.zeros((1, 2, 3), dtype=np.uint8)
+    end = scan.points[keep]
     n = len(end)
     points = np.zeros((n, 2, 3), dtype=np.float32)
     points[:, 0, :2] = (scan.x, scan.y)
     points[:, 1, :2] = end
     points[:, :, 2] = z
-    colours = np.where(scan.hit[:, None, None], style.RAY_HIT, style.RAY_MISS).astype(np.uint8)
+    hit = scan.hit[keep]
+    colours = np.where(hit[:, None, None], style.RAY_HIT, style.RAY_MISS).astype(np.uint8)
     return points, np.broadcast_to(colours, (n, 2, 3)).copy()
+
+
+def hit_points(scan: Scan, choice: str, z: float = 0.6) -> np.ndarray:
+    """(N, 3) ends of the rays that hit, marked for ``choice`` "some" and "hits" (else one
+    point under the ground: viser needs one)."""
+    if choice not in ("some", "hits") or not scan.hit.any():
+        return np.array([[scan.x, scan.y, -1.0]], dtype=np.float32)
+    end = scan.points[scan.hit]
+    return np.column_stack([end, np.full(len(end), z)]).astype(np.float32)
 
 
 def region_meshes(

@@ -19,10 +19,13 @@ import viser
 import viser.uplot
 
 from agv_core.planning.settings import PlannerSettings
+from app.camera import CAMERA_MODES
 from app.catalogue import SCENARIOS
+from app.geometry import RAY_CHOICES
 from app.legend import U_THRESHOLD_HINT, legend_html, weight_hint
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import Runner, View
+from app.scene import EDIT_MODES
 
 __all__ = ["SCENARIOS", "Panel", "readout"]
 PLOT_WINDOW_S = 30.0
@@ -32,6 +35,18 @@ MODES = ("variable", "constant")
 RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
 SPEED_RANGE = (0.25, 4.0, 0.25)  # playback speed: low, high, step
 U_THRESHOLD_RANGE = (5.0, 29.0, 0.5)
+RAYS_HINT = (
+    "some: every 8th ray, and a dot where a ray hits; all: every ray; hits: the rays that hit; "
+    "off: none"
+)
+EDIT_HINT = (
+    "off: obstacles cannot be dragged; move: drag an obstacle by its arrows or square; "
+    "turn: turn it by its ring"
+)
+CAMERA_HINT = (
+    "Top view: the whole field from above (for editing); Chase: follow the truck, keeping "
+    "your own orbit and zoom; Free: the camera stays where you leave it. For this tab only."
+)
 PLAY_HINT = "**Press Play** to start the run (or **Step** for one replanning cycle)."
 
 
@@ -97,12 +112,29 @@ class Panel:
                 lambda v: one_of("Mode", v, MODES),
                 lambda n, v: runner.reset(v, on_error=_as_error(n)),
             )
-            self.follow = gui.add_checkbox("Follow truck", True)
             self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0)
             self._checked(
                 self.speed,
                 lambda v: in_range("Playback speed", v, *SPEED_RANGE[:2]),
                 lambda _n, v: runner.set_speed(v),
+            )
+        with gui.add_folder("View"):
+            camera = gui.add_button_group("Camera", CAMERA_MODES, hint=CAMERA_HINT)
+            camera.on_click(
+                self._on(
+                    lambda _n, e: actions["camera"](
+                        e.client, one_of("Camera", e.target.value, CAMERA_MODES)
+                    )
+                )
+            )
+            self.camera = camera
+            self.rays = gui.add_dropdown(
+                "LIDAR rays", RAY_CHOICES, initial_value="some", hint=RAYS_HINT
+            )
+            self._checked(
+                self.rays,
+                lambda v: one_of("LIDAR rays", v, RAY_CHOICES),
+                lambda _n, v: actions["rays"](v),
             )
         with gui.add_folder("Legend", expand_by_default=False):
             self.legend = gui.add_html(legend_html())
@@ -140,6 +172,14 @@ class Panel:
                 self.weights[w.name] = handle
         with gui.add_folder("Field"):
             self._choosing, self.current, self._scenario_lock = False, current, threading.RLock()
+            self.edit = gui.add_dropdown(
+                "Edit field", EDIT_MODES, initial_value="off", hint=EDIT_HINT
+            )
+            self._checked(
+                self.edit,
+                lambda v: one_of("Edit field", v, EDIT_MODES),
+                lambda _n, v: actions["edit"](v),
+            )
             self.scenario = gui.add_dropdown("Scenario", scenarios, initial_value=current)
             self.scenario.on_update(self._on(lambda n, _e: self._chosen(actions["choose"], n)))
             upload = gui.add_upload_button("Upload scenario (.toml)", mime_type="*/*")

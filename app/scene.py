@@ -23,6 +23,8 @@ from app.runner import View
 from app.style import REGION_STYLE, TRAJECTORY_STYLE
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
+EDIT_MODES = ("off", "move", "turn")  # the gizmos: hidden, x/y arrows and square, yaw ring
+GIZMO_SCALE = 10.0
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
 ObstacleClicked = Callable[[Obstacle, Notify], None]
@@ -47,6 +49,16 @@ class Scene:
         scene = server.scene
         self.truck = scene.add_glb("/truck", truck_glb())
         self.rays = self._lines("/lidar/rays", (200, 200, 200), 1.0)
+        self.hits = scene.add_point_cloud(
+            "/lidar/hits",
+            np.zeros((1, 3), dtype=np.float32),
+            style.RAY_HIT,
+            point_size=0.8,
+            point_shape="circle",
+            precision="float32",
+        )
+        self.ray_choice = "some"  # one of geometry.RAY_CHOICES
+        self.edit_mode = "off"  # one of EDIT_MODES
         self.regions = {
             key: scene.add_mesh_simple(
                 f"/regions/{key}",
@@ -66,7 +78,9 @@ class Scene:
             for key, (colour, width) in TRAJECTORY_STYLE.items()
         }
         self.path = self._lines("/path", style.PATH, 2.0)
-        self.obstacles: list[tuple[viser.TransformControlsHandle, viser.MeshHandle]] = []
+        self.obstacles: list[
+            tuple[viser.TransformControlsHandle | viser.FrameHandle, viser.MeshHandle]
+        ] = []
         self.origins: list[tuple[float, float]] = []
         self.drawn: tuple[Obstacle, ...] = ()
         self.ground = None
@@ -83,7 +97,7 @@ class Scene:
     # -- field --------------------------------------------------------------------------------
     def show_field(self, scenario: Scenario) -> None:
         """(Re)draw ground, goal and obstacles when the field differs from what is drawn."""
-        key = (scenario.name, scenario.goal, scenario.obstacles)
+        key = (scenario.name, scenario.goal, scenario.obstacles, self.edit_mode)
         if key == self._field_key:
             return
         self._field_key = key
@@ -128,26 +142,35 @@ class Scene:
 
     def _add_obstacle(self, i: int, obstacle: Obstacle, polygon) -> None:
         c = polygon.centroid
-        gizmo = self.server.scene.add_transform_controls(
-            f"/obstacles/o{i}",
-            scale=6.0,
-            active_axes=(True, True, False),
-            depth_test=False,
-            position=(c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5),
-        )
+        at = (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5)
+        mode = self.edit_mode
+        if mode == "off":  # no gizmo: a plain frame holds the prism
+            gizmo = self.server.scene.add_frame(f"/obstacles/o{i}", show_axes=False, position=at)
+        else:
+            gizmo = self.server.scene.add_transform_controls(
+                f"/obstacles/o{i}",
+                scale=GIZMO_SCALE,
+                active_axes=(True, True, False),
+                disable_rotations=mode != "turn",
+                disable_axes=mode == "turn",
+                disable_sliders=mode == "turn",
+                depth_test=False,
+                position=at,
+            )
         vertices, faces = geo.prism(polygon, (c.x, c.y))
         vertices[:, 2] -= geo.OBSTACLE_HEIGHT + 0.5
         prism = self.server.scene.add_mesh_simple(
             f"/obstacles/o{i}/prism", vertices, faces, color=style.OBSTACLE
         )
         self.origins.append((c.x, c.y))
-        drawn = (gizmo, obstacle, (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5))
+        drawn = (gizmo, obstacle, at)
 
         def dropped(_notify: Notify, event) -> None:
             if getattr(event, "phase", "end") == "end":
                 self._drop(*drawn)
 
-        gizmo.on_update(guarded(self.notifier, dropped))
+        if mode != "off":
+            gizmo.on_update(guarded(self.notifier, dropped))
         prism.on_click(guarded(self.notifier, lambda notify, _e: self.on_clicked(obstacle, notify)))
         self.obstacles.append((gizmo, prism))
 
@@ -171,6 +194,15 @@ class Scene:
             gizmo.position, gizmo.wxyz = origin, (1.0, 0.0, 0.0, 0.0)
             raise
 
+    def set_rays(self, choice: str) -> None:
+        """Draw the rays ``choice`` (one of geometry.RAY_CHOICES) shows, from the next update."""
+        self.ray_choice = choice
+        self._drawn_cycle = -1
+
+    def set_edit(self, mode: str) -> None:
+        """Show the gizmos for ``mode`` (one of EDIT_MODES), from the next update."""
+        self.edit_mode = mode
+
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
         X, Y, z, roll, pitch, yaw = view.pose
@@ -190,7 +222,8 @@ class Scene:
         plan = frame.plan
         chosen = plan.best.sequence if plan.best is not None else None
         meshes = geo.region_meshes(frame.region, chosen)
-        rays, colours = geo.ray_segments(frame.scan)
+        rays, colours = geo.ray_segments(frame.scan, self.ray_choice)
+        hits = geo.hit_points(frame.scan, self.ray_choice)
         others = [
             c.trajectory
             for i, c in enumerate(plan.candidates)
@@ -202,6 +235,8 @@ class Scene:
         with self.server.atomic():
             self.rays.points = rays
             self.rays.colors = colours
+            self.hits.points = hits
+            self.hits.colors = np.broadcast_to(np.array(style.RAY_HIT, np.uint8), hits.shape)
             for key, (vertices, faces) in meshes.items():
                 self.regions[key].vertices = vertices
                 self.regions[key].faces = faces

@@ -22,6 +22,7 @@ from shapely import affinity
 
 from agv_core.sim.scenario import Obstacle, Scenario, ScenarioError, dumps, load, parse
 from app import geometry as geo
+from app.camera import Cameras, Pose
 from app.catalogue import SCENARIOS, Catalogue
 from app.exposure import (
     MAX_UPLOAD_BYTES,
@@ -38,7 +39,7 @@ from app.exposure import (
 from app.page import LOADING
 from app.panel import Panel
 from app.refusal import Notify, RefusedError
-from app.runner import Runner
+from app.runner import Runner, View
 from app.scene import Scene
 
 DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"
@@ -85,22 +86,6 @@ def moved_in(field: Scenario, obstacle: Obstacle, shift: tuple[float, float], ya
     return replace(field, obstacles=tuple(obstacles))
 
 
-def chase_camera(
-    client: viser.ClientHandle,
-    x: float,
-    y: float,
-    psi: float,
-    behind: float = 35.0,
-    height: float = 28.0,
-    ahead: float = 45.0,
-) -> None:
-    """Put a tab's camera behind and above (x, y), looking ahead along heading psi."""
-    c, s = math.cos(psi), math.sin(psi)
-    client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = (x - behind * c, y - behind * s, height)
-    client.camera.look_at = (x + ahead * c, y + ahead * s, 0.0)
-
-
 class PlannerApp:
     """Server, runner, scene and panel wired together."""
 
@@ -135,6 +120,7 @@ class PlannerApp:
         scenario = self._budgeted(scenario)
         self.runner = Runner(scenario, mode, on_error=self._report)
         self.selected: Obstacle | None = None
+        self.cameras = Cameras()
         self.updates = 0
         self.scene = Scene(self.server, self._moved, self._clicked, self._notifier)
         self.panel = Panel(
@@ -146,6 +132,9 @@ class PlannerApp:
                 "download": self.download,
                 "add": self.add_obstacle,
                 "delete": self.delete_obstacle,
+                "rays": self.scene.set_rays,
+                "camera": self.set_camera,
+                "edit": self.scene.set_edit,
             },
             self._notifier,
             self.catalogue.labels(),
@@ -201,15 +190,16 @@ class PlannerApp:
         if not self.ready.is_set():
             self._loading.remove()
             self.ready.set()
-        if self.panel.follow.value and view.playing:
-            s = view.state
-            for client in self.server.get_clients().values():
-                chase_camera(client, s.front_x, s.front_y, s.psi)
+        self.cameras.follow(self.server.get_clients(), truck_pose(view))
         self.updates += 1
 
     def _camera(self, client: viser.ClientHandle) -> None:
-        s = self.runner.view().state
-        chase_camera(client, s.front_x, s.front_y, s.psi)
+        self.cameras.follow({client.client_id: client}, truck_pose(self.runner.view()))
+
+    def set_camera(self, client: viser.ClientHandle, mode: str) -> None:
+        """A tab's camera button: Top view, Chase or Free (for that tab only)."""
+        view = self.runner.view()
+        self.cameras.set_mode(client, mode, truck_pose(view), view.scenario)
 
     # -- notifications ------------------------------------------------------------------------
     def _notifier(self, client: viser.ClientHandle | None) -> Notify:
@@ -340,6 +330,12 @@ class PlannerApp:
         self.runner.load(scenario, on_error)
         self.panel.show_settings(scenario.planner_settings())
         self.panel.offer_scenarios(self.catalogue.labels(), label)
+
+
+def truck_pose(view: View) -> Pose:
+    """The pose the cameras follow: the truck as drawn (interpolated) at the view's time."""
+    X, Y, _z, _roll, _pitch, yaw = view.pose
+    return Pose(X, Y, yaw)
 
 
 def url(host: str, port: int) -> str:

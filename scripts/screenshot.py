@@ -16,7 +16,7 @@ from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
 from app.headless import launch, next_frames, open_planner
-from app.server import DEFAULT_SCENARIO, PlannerApp, chase_camera
+from app.server import DEFAULT_SCENARIO, PlannerApp
 
 
 def main() -> None:
@@ -35,17 +35,9 @@ def main() -> None:
     with sync_playwright() as p:
         browser = launch(p)
         page = open_planner(browser, app.port, 1280, 760)
-        s = app.runner.view().state
         page.wait_for_function(
             "() => window.__viserMutable && '/truck' in window.__viserMutable.nodeRefFromName"
         )
-        for _ in range(20):  # the connect handler may still move the camera: set it until it stays
-            for client in app.server.get_clients().values():
-                chase_camera(client, s.front_x, s.front_y, s.psi, behind=30.0, height=32.0)
-            next_frames(page, 3)
-            height = page.evaluate("() => window.__viserMutable.camera.position.y")
-            if abs(height - 32.0) < 0.5:
-                break
         next_frames(page, 8)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(args.out))

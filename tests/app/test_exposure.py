@@ -10,6 +10,7 @@ import math
 import os
 
 import pytest
+import viser
 from websockets.exceptions import ConnectionClosedError, InvalidStatus
 
 from agv_core.sim.scenario import load, parse
@@ -41,6 +42,22 @@ def app(server):
     if server.runner.scenario != default:
         server.runner.load(default)
     wait_for(lambda: server.runner.sim.scenario == default, what="the default scenario")
+
+
+@pytest.fixture
+def editing(app):
+    """The Edit field mode "move": obstacles have gizmos."""
+    app.panel.edit.value = "move"
+    wait_for(
+        lambda: any(isinstance(g, viser.TransformControlsHandle) for g, _ in app.scene.obstacles),
+        what="the gizmos",
+    )
+    yield app
+    app.panel.edit.value = "off"
+    wait_for(
+        lambda: any(isinstance(g, viser.FrameHandle) for g, _ in app.scene.obstacles),
+        what="no gizmos",
+    )
 
 
 @pytest.fixture
@@ -278,7 +295,7 @@ def received_download(tab: Wire) -> bytes:
     ],
 )
 def test_a_drop_the_loader_would_refuse_is_refused_and_the_field_stays_loadable(
-    app, tabs, capfd, position, wxyz, problem
+    editing, app, tabs, capfd, position, wxyz, problem
 ):
     first, second = tabs
     before = app.runner.scenario
@@ -306,7 +323,7 @@ def test_a_drop_the_loader_would_refuse_is_refused_and_the_field_stays_loadable(
     assert "Traceback" not in err and "GEOS" not in err
 
 
-def test_a_drop_on_the_ground_moves_the_obstacle(app, tabs):
+def test_a_drop_on_the_ground_moves_the_obstacle(editing, app, tabs):
     first, _ = tabs
     x, y, z = (float(v) for v in app.scene.obstacles[0][0].position)
     before = app.runner.scenario.world().obstacles[0].centroid
@@ -316,6 +333,17 @@ def test_a_drop_on_the_ground_moves_the_obstacle(app, tabs):
         what="the obstacle to move",
     )
     assert parse(received_download(first).decode()) == app.runner.scenario
+
+
+def test_a_drop_outside_the_edit_field_mode_changes_nothing(app, tabs):
+    first, _ = tabs
+    assert app.scene.edit_mode == "off"
+    before = app.runner.scenario
+    x, y, z = (float(v) for v in app.scene.obstacles[0][0].position)
+    first.drop_gizmo("/obstacles/o0", (x + 6.0, y, z))
+    first.click("Delete selected obstacle")  # a message the server answers, after the drop
+    first.notified("Delete refused")
+    assert app.runner.scenario == before
 
 
 # -- 7. errors --------------------------------------------------------------------------------

@@ -10,10 +10,10 @@ from playwright.sync_api import sync_playwright
 
 from agv_core.planning.settings import Weights
 from agv_core.sim.scenario import load
-from app.headless import launch, open_planner
+from app.headless import launch, next_frames, open_planner
 from app.legend import legend_entries
 from app.server import DEFAULT_SCENARIO, PlannerApp
-from tests.browser.test_web_planner import SLIDER_NEAR_LABEL, wait_for
+from tests.browser.test_web_planner import GIZMO_LINES, GIZMO_SHOWN, SLIDER_NEAR_LABEL, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -68,3 +68,118 @@ def test_a_slider_shows_what_it_weighs_its_equation_and_default(session):
     assert f"Default {Weights().w_goal:g}" in text
     page.mouse.move(1, 1)
     tooltip.wait_for(state="hidden", timeout=30000)
+
+
+RAY_COUNT = """() => {
+  const o = window.__viserMutable.nodeRefFromName['/lidar/rays'];
+  let n = -1;
+  if (o) o.traverse(c => { if (c.geometry && c.geometry.attributes.instanceStart)
+      n = c.geometry.attributes.instanceStart.count; });
+  return n;
+}"""
+
+
+def choose(page, label: str, option: str) -> None:
+    """Pick ``option`` in the dropdown labelled ``label`` with the mouse."""
+    page.get_by_label(label, exact=True).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def test_rays_show_some_by_default_and_all_hits_or_none_on_request(session):
+    app, page = session
+    scan = app.runner.view().frame.scan
+    n = len(scan.angles)
+    some = len(range(0, n, 8))
+    page.wait_for_function(f"() => ({RAY_COUNT})() === {some}", timeout=60000)
+    choose(page, "LIDAR rays", "all")
+    page.wait_for_function(f"() => ({RAY_COUNT})() === {n}", timeout=60000)
+    choose(page, "LIDAR rays", "off")
+    page.wait_for_function(f"() => ({RAY_COUNT})() === 1", timeout=60000)  # one empty segment
+    assert app.scene.rays.points.shape[0] == 1 and not app.scene.rays.points.any()
+    choose(page, "LIDAR rays", "some")
+    page.wait_for_function(f"() => ({RAY_COUNT})() === {some}", timeout=60000)
+
+
+def test_gizmos_show_only_in_the_edit_field_mode(session):
+    app, page = session
+    assert page.evaluate(GIZMO_LINES, "/obstacles/o0") == 0
+    assert page.evaluate("() => '/obstacles/o0/prism' in window.__viserMutable.nodeRefFromName")
+    choose(page, "Edit field", "move")
+    page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
+    moving = page.evaluate(GIZMO_LINES, "/obstacles/o0")
+    choose(page, "Edit field", "turn")
+    page.wait_for_function(
+        f"(name) => ({GIZMO_LINES})(name) > 0 && ({GIZMO_LINES})(name) !== {moving}",
+        arg="/obstacles/o0",
+        timeout=60000,
+    )
+    assert app.scene.edit_mode == "turn"
+    choose(page, "Edit field", "off")
+    page.wait_for_function(
+        f"(name) => ({GIZMO_LINES})(name) === 0", arg="/obstacles/o0", timeout=60000
+    )
+
+
+CAMERA = """() => {
+  const m = window.__viserMutable;
+  const truck = m.nodeRefFromName['/truck'];
+  truck.updateMatrixWorld(true);
+  const t = truck.getWorldPosition(truck.position.clone());
+  const c = m.camera.position;
+  const p = t.clone().project(m.camera);
+  return {height: c.y, distance: c.distanceTo(t), ndc: [p.x, p.y]};
+}"""  # three.js is Y-up
+ON_SCREEN = """(names) => {
+  const m = window.__viserMutable;
+  return names.every(n => {
+    const o = m.nodeRefFromName[n];
+    o.updateMatrixWorld(true);
+    const p = o.getWorldPosition(o.position.clone()).project(m.camera);
+    return Math.abs(p.x) < 1 && Math.abs(p.y) < 1;
+  });
+}"""
+
+
+def step_and_wait(app, page, cycles: int = 1) -> None:
+    for _ in range(cycles):
+        cycle = app.runner.view().cycle
+        app.runner.step()
+        wait_for(lambda c=cycle: app.runner.view().cycle > c, 120, "a replan")
+    state = app.runner.view().state
+    page.wait_for_function(
+        """(y) => { const m = window.__viserMutable; const t = m.nodeRefFromName['/truck'];
+           t.updateMatrixWorld(true); return Math.abs(-t.getWorldPosition(t.position.clone()).x
+           - y) < 3; }""",
+        arg=state.Y,
+        timeout=60000,
+    )  # three.js's -x is the scene's y
+
+
+def test_top_view_shows_the_whole_field_and_chase_follows_while_stepping(session):
+    app, page = session
+    page.get_by_role("button", name="Top view").click()
+    page.wait_for_function(f"() => ({CAMERA})().height > 150", timeout=60000)
+    assert page.evaluate(ON_SCREEN, ["/goal/marker", "/truck", "/obstacles/o2/prism"])
+    page.get_by_role("button", name="Chase").click()
+    page.wait_for_function(f"() => ({CAMERA})().height < 40", timeout=60000)
+    # Zoom out with the wheel: the chase camera keeps that distance while the truck steps.
+    page.mouse.move(200, 300)
+    before = page.evaluate(CAMERA)
+    for _ in range(4):
+        page.mouse.wheel(0, 400)
+        next_frames(page)
+    wait_for(lambda: page.evaluate(CAMERA)["distance"] > before["distance"] * 1.3, 60, "the zoom")
+    zoomed = page.evaluate(CAMERA)
+    step_and_wait(app, page, 3)
+    after = page.evaluate(CAMERA)
+    assert after["distance"] == pytest.approx(zoomed["distance"], rel=0.1)
+    assert after["ndc"] == pytest.approx(zoomed["ndc"], abs=0.1)
+    # Free: the camera stays where it is and the truck drives on.
+    page.get_by_role("button", name="Free").click()
+    wait_for(lambda: app.cameras.mode(next(iter(app.server.get_clients()))) == "Free")
+    free = page.evaluate("() => window.__viserMutable.camera.position.toArray()")
+    step_and_wait(app, page, 2)
+    assert page.evaluate("() => window.__viserMutable.camera.position.toArray()") == pytest.approx(
+        free, abs=1e-3
+    )
+    page.get_by_role("button", name="Chase").click()

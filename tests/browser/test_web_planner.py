@@ -51,6 +51,13 @@ PROJECT = """([name, dx, dy]) => {
   const r = m.canvas.getBoundingClientRect();
   return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
 }"""
+GIZMO_LINES = """(name) => {
+  const o = window.__viserMutable.nodeRefFromName[name];
+  let n = 0;
+  if (o) o.traverse(c => { if (c.type === 'Line2') n++; });
+  return n;
+}"""  # a gizmo's handles are Line2 objects; a plain prism has none
+GIZMO_SHOWN = f"(name) => ({GIZMO_LINES})(name) > 0"
 SLIDER_NEAR_LABEL = """(label) => {
   for (const s of document.querySelectorAll('[role=slider]')) {
     let e = s;
@@ -140,6 +147,9 @@ def test_a_slider_moved_with_the_keyboard_changes_the_planner(session):
 def test_an_obstacle_dragged_with_the_mouse_moves_in_the_world(session):
     app, page, _ = session
     before = app.runner.sim.world.obstacles[0].centroid
+    app.panel.edit.value = "move"  # gizmos only in the Edit field mode
+    page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
+    next_frames(page)
     x, y = page.evaluate(PROJECT, ["/obstacles/o0", 4.2, 0.0])
     page.mouse.move(x, y)
     next_frames(page)
