@@ -110,7 +110,7 @@ class Panel:
             self._checked(
                 self.mode,
                 lambda v: one_of("Mode", v, MODES),
-                lambda n, v: runner.reset(v, on_error=_as_error(n)),
+                lambda n, v: None if self._showing else runner.reset(v, on_error=_as_error(n)),
             )
             self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0)
             self._checked(
@@ -172,6 +172,8 @@ class Panel:
                 self.weights[w.name] = handle
         with gui.add_folder("Field"):
             self._choosing, self.current, self._scenario_lock = False, current, threading.RLock()
+            self.edited: str | None = None  # the "NAME (edited)" label shown after an edit
+            self._labels = scenarios
             self.edit = gui.add_dropdown(
                 "Edit field", EDIT_MODES, initial_value="off", hint=EDIT_HINT
             )
@@ -253,18 +255,45 @@ class Panel:
             try:
                 choose(self.scenario.value, notify)
             except Exception:
-                self.offer_scenarios(tuple(self.scenario.options), self.current)
+                edited = self.edited
+                self.offer_scenarios(self._labels, self.current)
+                if edited is not None:
+                    self.show_edited()
                 raise
 
     def offer_scenarios(self, labels: tuple[str, ...], current: str) -> None:
         """Show ``labels`` in the Scenario dropdown with ``current`` picked (picking nothing)."""
         with self._scenario_lock:  # setting the value calls _chosen on this thread
-            self._choosing, self.current = True, current
+            self._choosing, self.current, self.edited, self._labels = True, current, None, labels
             try:
                 self.scenario.options = labels
                 self.scenario.value = current
             finally:
                 self._choosing = False
+
+    def show_edited(self) -> None:
+        """Show "NAME (edited)" in the Scenario dropdown, so that picking NAME reloads it."""
+        with self._scenario_lock:
+            if self.edited is not None:
+                return
+            edited = f"{self.current} (edited)"
+            while edited in self._labels:
+                edited += "*"
+            self._choosing = True
+            try:
+                self.scenario.options = (*self._labels, edited)
+                self.scenario.value = edited
+                self.edited = edited
+            finally:
+                self._choosing = False
+
+    def show_mode(self, mode: str) -> None:
+        """Show a loaded scenario's own mode in the Mode dropdown (posting nothing)."""
+        self._showing = True
+        try:
+            self.mode.value = mode
+        finally:
+            self._showing = False
 
     def planner_settings(self, base: PlannerSettings) -> PlannerSettings:
         """The settings the sliders show, on top of ``base``.

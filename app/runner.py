@@ -271,11 +271,14 @@ class Runner:
 
         self.post(apply, on_error)
 
-    def load(self, scenario: Scenario, on_error: OnError | None = None) -> None:
-        """Switch to another scenario (its own settings), paused at its start."""
+    def load(
+        self, scenario: Scenario, on_error: OnError | None = None, mode: str | None = None
+    ) -> None:
+        """Switch to another scenario (its own settings), paused at its start; in ``mode``, or
+        the current one."""
 
         def apply(sim: Simulation) -> None:
-            new = Simulation(scenario, sim.mode)
+            new = Simulation(scenario, mode or sim.mode)
             with self._lock:
                 self.scenario = scenario
             self._replace_sim(new, None)

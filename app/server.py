@@ -20,6 +20,7 @@ from pathlib import Path
 import viser
 from shapely import affinity
 
+from agv_core.planning.settings import PlannerSettings
 from agv_core.sim.scenario import Obstacle, Scenario, ScenarioError, dumps, load, parse
 from app import geometry as geo
 from app.camera import Cameras, Pose
@@ -37,7 +38,7 @@ from app.exposure import (
     start_viser,
 )
 from app.page import LOADING
-from app.panel import Panel
+from app.panel import WEIGHT_SLIDERS, Panel
 from app.refusal import Notify, RefusedError
 from app.runner import Runner, View
 from app.scene import Scene
@@ -49,15 +50,29 @@ ORIGINS_LOGGED = 32  # distinct refused origins printed on the console
 
 
 def moved(obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> Obstacle:
-    """The obstacle turned by ``yaw`` about its centroid, then shifted."""
+    """The obstacle turned by ``yaw`` about its centroid, then shifted; coordinates to 1 mm
+    (so a downloaded field reads 392.0, not 391.99999999999994)."""
     if obstacle.center is not None:
         return Obstacle(
-            center=(obstacle.center[0] + shift[0], obstacle.center[1] + shift[1]),
+            center=(_mm(obstacle.center[0] + shift[0]), _mm(obstacle.center[1] + shift[1])),
             radius=obstacle.radius,
         )
     polygon = affinity.rotate(obstacle.polygon(), yaw, origin="centroid", use_radians=True)
     polygon = affinity.translate(polygon, *shift)
-    return Obstacle(vertices=tuple((float(x), float(y)) for x, y in polygon.exterior.coords[:-1]))
+    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
+
+
+def _mm(value: float) -> float:
+    return round(float(value), 3) + 0.0  # + 0.0: no -0.0
+
+
+def with_settings(scenario: Scenario, settings: PlannerSettings) -> Scenario:
+    """``scenario`` whose ``[planner]`` holds what the panel sets: every weight a slider
+    shows, U_threshold and the mode (and the budget), so that it loads back to ``settings``."""
+    weights = {w.name: getattr(settings.weights, w.name) for w in WEIGHT_SLIDERS}
+    return scenario.with_planner(
+        **weights, U_threshold=settings.U_threshold, mode=settings.mode, budget=settings.budget
+    )
 
 
 def moved_in(field: Scenario, obstacle: Obstacle, shift: tuple[float, float], yaw: float):
@@ -251,6 +266,7 @@ class PlannerApp:
         except ScenarioError as exc:
             where = f"{exc.where}: " if exc.where else ""
             raise RefusedError(title, f"{where}{exc.problem}") from None
+        self.panel.show_edited()
 
     def _moved(self, obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> None:
         """A gizmo was dropped: ``obstacle`` (as drawn) is turned and shifted, if allowed."""
@@ -288,8 +304,12 @@ class PlannerApp:
 
     # -- scenarios ----------------------------------------------------------------------------
     def choose(self, label: str, notify: Notify | None = None) -> None:
-        """Load the scenario offered as ``label``; RefusedError for anything not offered."""
-        if label == self.panel.current:
+        """Load the scenario offered as ``label``; RefusedError for anything not offered.
+
+        After an edit the dropdown shows "NAME (edited)": picking NAME again reloads it.
+        """
+        edited = self.panel.edited
+        if label == edited or (label == self.panel.current and edited is None):
             return
         self._load(self.catalogue.get(label), label, notify)
 
@@ -316,9 +336,12 @@ class PlannerApp:
         return True
 
     def download(self, client: viser.ClientHandle) -> None:
-        scenario = self.runner.scenario
+        """The field and the planner's current settings as a scenario file."""
+        scenario = with_settings(self.runner.scenario, self.runner.sim.planner.settings)
         stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario.name).strip("._") or "scenario"
-        client.send_file_download(f"{stem}.toml", dumps(scenario).encode("utf-8"))
+        client.send_file_download(
+            f"{stem}.toml", dumps(scenario).encode("utf-8"), save_immediately=True
+        )
 
     def _budgeted(self, scenario: Scenario) -> Scenario:
         return scenario if self.budget is None else scenario.with_planner(budget=self.budget)
@@ -327,7 +350,10 @@ class PlannerApp:
         scenario = self._budgeted(scenario)
         self.selected = None
         on_error = None if notify is None else lambda m: notify("Load failed", m, "red")
-        self.runner.load(scenario, on_error)
+        mode = dict(scenario.planner).get("mode")
+        self.runner.load(scenario, on_error, mode)
+        if mode is not None:
+            self.panel.show_mode(mode)
         self.panel.show_settings(scenario.planner_settings())
         self.panel.offer_scenarios(self.catalogue.labels(), label)
 

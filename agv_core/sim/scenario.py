@@ -374,7 +374,23 @@ def to_toml(scenario: Scenario) -> dict[str, Any]:
 
 
 def dumps(scenario: Scenario) -> str:
-    return tomli_w.dumps(to_toml(scenario))
+    """The scenario as TOML; each obstacle on one line (``polygon = [[x, y], ...]``)."""
+    data = to_toml(scenario)
+    obstacles = data.pop("obstacles", [])
+    text = tomli_w.dumps(data)
+    for obstacle in obstacles:
+        ((kind, value),) = obstacle.items()
+        text += f"\n[[obstacles]]\n{kind} = {_inline(value)}\n"
+    return text
+
+
+def _inline(value: Any) -> str:
+    """A list of numbers (nested) or a table of them as one line of TOML."""
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_inline(v)}" for k, v in value.items()) + " }"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_inline(v) for v in value) + "]"
+    return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
 
 
 def save(scenario: Scenario, path: str | Path) -> None:

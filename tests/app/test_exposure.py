@@ -15,7 +15,7 @@ from websockets.exceptions import ConnectionClosedError, InvalidStatus
 
 from agv_core.sim.scenario import load, parse
 from app.catalogue import SCENARIOS
-from app.server import DEFAULT_SCENARIO, ERRORS_KEPT, PlannerApp
+from app.server import DEFAULT_SCENARIO, ERRORS_KEPT, PlannerApp, with_settings
 from tests.app.test_app_inprocess import wait_for
 from tests.app.wire import Wire
 
@@ -283,6 +283,11 @@ def received_download(tab: Wire) -> bytes:
     return b"".join(parts[i] for i in range(start["part_count"]))
 
 
+def downloaded(app, field):
+    """What Download writes for ``field``: it and the planner's settings."""
+    return with_settings(field, app.runner.sim.planner.settings)
+
+
 @pytest.mark.parametrize(
     ("position", "wxyz", "problem"),
     [
@@ -312,7 +317,7 @@ def test_a_drop_the_loader_would_refuse_is_refused_and_the_field_stays_loadable(
             and tuple(m["position"]) == drawn
         )
     )
-    assert parse(received_download(second).decode()) == before
+    assert parse(received_download(second).decode()) == downloaded(app, before)
     sim = app.runner.sim
     second.run_button("Reset")
     wait_for(lambda: app.runner.sim is not sim, what="the reset")
@@ -332,7 +337,7 @@ def test_a_drop_on_the_ground_moves_the_obstacle(editing, app, tabs):
         lambda: app.runner.sim.world.obstacles[0].centroid.x == pytest.approx(before.x + 6.0),
         what="the obstacle to move",
     )
-    assert parse(received_download(first).decode()) == app.runner.scenario
+    assert parse(received_download(first).decode()) == downloaded(app, app.runner.scenario)
 
 
 def test_a_drop_outside_the_edit_field_mode_changes_nothing(app, tabs):

@@ -183,3 +183,52 @@ def test_top_view_shows_the_whole_field_and_chase_follows_while_stepping(session
         free, abs=1e-3
     )
     page.get_by_role("button", name="Chase").click()
+
+
+def test_an_edit_shows_in_the_dropdown_and_picking_the_name_again_reloads_it(session):
+    app, page = session
+    dropdown = page.get_by_label("Scenario", exact=True)
+    assert dropdown.input_value() == "paper_s1"
+    page.get_by_role("button", name="Add obstacle").click()
+    wait_for(lambda: len(app.runner.scenario.obstacles) == 4, what="the added obstacle")
+    wait_for(lambda: dropdown.input_value() == "paper_s1 (edited)", what="the edit to show")
+    choose(page, "Scenario", "paper_s1")
+    wait_for(lambda: len(app.runner.scenario.obstacles) == 3, what="paper_s1 to reload")
+    assert app.runner.scenario == load(DEFAULT_SCENARIO)
+    wait_for(lambda: dropdown.input_value() == "paper_s1", what="the dropdown")
+
+
+def test_download_writes_the_settings_and_loads_back_to_the_same_set_up(session, tmp_path):
+    app, page = session
+    assert page.evaluate(SLIDER_NEAR_LABEL, "w_psi")
+    page.locator("[data-test-slider='w_psi']").focus()
+    for _ in range(5):
+        page.keyboard.press("ArrowRight")
+    wait_for(lambda: app.runner.sim.planner.settings.weights.w_psi == 10.0**-1.5, what="w_psi")
+    choose(page, "Mode", "constant")
+    wait_for(lambda: app.runner.sim.mode == "constant", what="the constant mode")
+    settings = app.runner.sim.planner.settings
+    with page.expect_download(timeout=60000) as download:
+        page.get_by_role("button", name="Download field (.toml)").click()
+    path = tmp_path / "mine.toml"
+    download.value.save_as(path)
+    text = path.read_text()
+    assert "polygon = [[385.0, 240.0], [405.0, 240.0], [405.0, 255.0], [385.0, 255.0]]" in text
+    saved = load(path)
+    assert dict(saved.planner)["mode"] == "constant"
+    assert saved.planner_settings() == settings
+    # Somewhere else: another scenario, the other mode, then the file is uploaded.
+    choose(page, "Scenario", "paper_s2")
+    choose(page, "Mode", "variable")
+    wait_for(lambda: app.runner.sim.scenario.name == "paper_s2", what="paper_s2")
+    wait_for(lambda: app.runner.sim.mode == "variable", what="the variable mode")
+    page.set_input_files("input[type=file]", str(path))
+    wait_for(lambda: app.runner.sim.scenario.name == "paper_s1", what="the upload to load")
+    sim = app.runner.sim
+    assert sim.mode == "constant" and sim.planner.settings == settings
+    assert sim.scenario.obstacles == load(DEFAULT_SCENARIO).obstacles
+    wait_for(lambda: page.get_by_label("Mode", exact=True).input_value() == "constant", what="Mode")
+    assert page.get_by_label("Scenario", exact=True).input_value() == "paper_s1 (uploaded)"
+    choose(page, "Scenario", "paper_s1")
+    choose(page, "Mode", "variable")
+    wait_for(lambda: app.runner.sim.mode == "variable", what="back to variable")

@@ -150,7 +150,7 @@ def test_an_obstacle_dragged_with_the_mouse_moves_in_the_world(session):
     app.panel.edit.value = "move"  # gizmos only in the Edit field mode
     page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
     next_frames(page)
-    x, y = page.evaluate(PROJECT, ["/obstacles/o0", 4.2, 0.0])
+    x, y = page.evaluate(PROJECT, ["/obstacles/o0", 7.0, 0.0])  # on the x arrow (scale 10)
     page.mouse.move(x, y)
     next_frames(page)
     page.mouse.down()

@@ -143,3 +143,15 @@ def test_goal_inside_an_obstacle_is_refused():
 def test_unreadable_file_names_it(tmp_path):
     with pytest.raises(sc.ScenarioError, match=r"missing\.toml"):
         sc.load(tmp_path / "missing.toml")
+
+
+def test_dumps_writes_each_obstacle_on_one_line_and_loads_back():
+    field = sc.parse(GOOD).with_planner(w_I2=1e-05)
+    text = sc.dumps(field)
+    lines = text.splitlines()
+    kinds = [line.split(" = ")[0] for line in lines if line.startswith(("polygon", "circle"))]
+    assert len(kinds) == len(field.obstacles)
+    assert all(
+        line.endswith(("]", "}")) for line in lines if line.startswith(("polygon", "circle"))
+    )
+    assert sc.parse(text) == field

@@ -1,0 +1,60 @@
+"""The run's recorded replanning cycles, for the Timeline: what the page showed at each of them.
+
+The runner records one ``Record`` per cycle: the cycle's frame (scan, sub-regions, candidates,
+plan), a thinned copy of its plant states (for the plots and the driven path) and what happened
+in it (a collision, a lift-off, a fallback). The records are bounded (``MAX_RECORDS``, the
+oldest dropped first) and start over when the run does (Reset, Mode, a new scenario).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from agv_core.sim.closed_loop import Frame
+from agv_core.vehicle.plant import PlantState
+
+MAX_RECORDS = 240  # cycles kept: 120 s of run at 0.5 s a cycle (a scenario runs 60 s by default)
+STATES_EVERY = 5  # a record keeps every 5th plant state (0.1 s), as the plots show them
+EVENT_LABELS = {"collision": "collision", "lift_off": "lift-off", "fallback": "fallback"}
+
+
+@dataclass(frozen=True)
+class Record:
+    """One replanning cycle as it was: its frame, some of its plant states, its events."""
+
+    index: int  # the cycle's number in the run, from 0
+    frame: Frame
+    states: tuple[PlantState, ...]  # every STATES_EVERY-th plant state of the cycle
+    events: tuple[str, ...]  # keys of EVENT_LABELS
+
+    @property
+    def t(self) -> float:
+        """When the cycle scanned and planned."""
+        return self.frame.t_start
+
+
+def events_of(frame: Frame, states: Sequence[PlantState]) -> tuple[str, ...]:
+    """What happened in a cycle: the plan fell back, a tire lifted off, the truck collided."""
+    events = []
+    if frame.plan.is_fallback:
+        events.append("fallback")
+    if frame.outcome == "lift_off" or any(s.lifted_off for s in states):
+        events.append("lift_off")
+    if frame.outcome == "collision":
+        events.append("collision")
+    return tuple(events)
+
+
+def record(index: int, frame: Frame, states: Sequence[PlantState]) -> Record:
+    return Record(index, frame, tuple(states[::STATES_EVERY]), events_of(frame, states))
+
+
+def describe(r: Record) -> str:
+    """``"fallback, lift-off at t = 12.5 s"``."""
+    return ", ".join(EVENT_LABELS[e] for e in r.events) + f" at t = {r.t:.1f} s"
+
+
+def states_until(records: Sequence[Record], upto: int) -> list[PlantState]:
+    """The recorded plant states of records[0..upto] (thinned), in time order."""
+    return [s for r in records[: upto + 1] for s in r.states]
