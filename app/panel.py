@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import viser
 import viser.uplot
+from viser._messages import GuiSliderMark
 
 from agv_core.planning.settings import PlannerSettings
 from app.camera import CAMERA_MODES
@@ -26,6 +27,7 @@ from app.legend import U_THRESHOLD_HINT, legend_html, weight_hint
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import Runner, View
 from app.scene import EDIT_MODES
+from app.timeline import describe
 
 __all__ = ["SCENARIOS", "Panel", "readout"]
 PLOT_WINDOW_S = 30.0
@@ -47,6 +49,13 @@ CAMERA_HINT = (
     "Top view: the whole field from above (for editing); Chase: follow the truck, keeping "
     "your own orbit and zoom; Free: the camera stays where you leave it. For this tab only."
 )
+TIMELINE_HINT = (
+    "Every recorded replanning cycle of this run (the newest 240): move left to see the truck, "
+    "scan, sub-regions, candidates, plots and readout at that cycle; the right end is live. "
+    "Marks: C collision, L lift-off, F fallback."
+)
+MARK_LETTERS = {"collision": "C", "lift_off": "L", "fallback": "F"}
+MARKS_LISTED = 12
 PLAY_HINT = "**Press Play** to start the run (or **Step** for one replanning cycle)."
 
 
@@ -117,6 +126,22 @@ class Panel:
                 self.speed,
                 lambda v: in_range("Playback speed", v, *SPEED_RANGE[:2]),
                 lambda _n, v: runner.set_speed(v),
+            )
+        with gui.add_folder("Timeline"):
+            self.timeline = gui.add_slider(
+                "Replanning cycle", 0, 1, 1, 0, disabled=True, hint=TIMELINE_HINT
+            )
+            self._timeline_n = 0
+            self._checked(
+                self.timeline,
+                lambda v: _whole(in_range("Timeline", v, 0, self._timeline_n)),
+                lambda _n, v: self._scrub(v),
+            )
+            self.timeline_note = gui.add_markdown("**live**")
+            self.pause_on_events = gui.add_checkbox(
+                "Pause on events",
+                True,
+                hint="Pause the run at a collision, a lift-off or a fallback",
             )
         with gui.add_folder("View"):
             camera = gui.add_button_group("Camera", CAMERA_MODES, hint=CAMERA_HINT)
@@ -329,9 +354,56 @@ class Panel:
         finally:
             self._showing = False
 
+    # -- timeline ---------------------------------------------------------------------------
+    def _scrub(self, value: int) -> None:
+        """The Timeline slider was moved: show that record (the end: live)."""
+        if self._showing:
+            return
+        n = len(self.runner.records())
+        try:
+            self.runner.show_record(None if value >= n else value)
+        except ValueError:
+            raise RefusedError(
+                "Timeline", "the run has started over; move the slider again"
+            ) from None
+
+    def _show_timeline(self, view: View) -> None:
+        records = self.runner.records()
+        n = len(records)
+        live = self.runner.replaying is None
+        if n != self._timeline_n:
+            self._showing = True
+            try:
+                growing = n > self._timeline_n
+                self._timeline_n = n
+                if growing:
+                    self.timeline.max = max(n, 1)
+                if live or not growing:
+                    self.timeline.value = n
+                if not growing:
+                    self.timeline.max = max(n, 1)
+                self.timeline.disabled = n == 0
+                self.timeline._marks = timeline_marks(records)
+            finally:
+                self._showing = False
+        note = (
+            "**live**"
+            if not view.replay
+            else (
+                f"**replaying** cycle {view.cycle} at t = {view.t:.1f} s: Play, Step or the "
+                "slider's right end go back to live"
+            )
+        )
+        events = [describe(r) for r in records if r.events][-MARKS_LISTED:]
+        if events:
+            note += "  \nEvents: " + "; ".join(events)
+        if self.timeline_note.content != note:
+            self.timeline_note.content = note
+
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
         self.readout.content = readout(view)
+        self._show_timeline(view)
         at_start = view.t == 0.0 and view.cycle == 0 and not view.playing
         if self.hint.visible != at_start:
             self.hint.visible = at_start
@@ -349,6 +421,18 @@ class Panel:
             np.array([s.F_z_min[3] for s in h]),
             np.full(len(t), 1000.0),
         )
+
+
+def _whole(value: float) -> int:
+    if value != int(value):
+        raise RefusedError("Value refused", f"Timeline: {value!r} is not a whole cycle")
+    return int(value)
+
+
+def timeline_marks(records) -> tuple[GuiSliderMark, ...]:
+    """Marks under the Timeline at the newest MARKS_LISTED cycles with events."""
+    marked = [(k, r) for k, r in enumerate(records) if r.events][-MARKS_LISTED:]
+    return tuple(GuiSliderMark(float(k), MARK_LETTERS[r.events[-1]]) for k, r in marked)
 
 
 def _as_error(notify: Notify) -> Callable[[str], None]:

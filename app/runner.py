@@ -18,14 +18,17 @@ import queue
 import threading
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from agv_core.planning.settings import PlannerSettings
 from agv_core.sim.closed_loop import Frame, Simulation
-from agv_core.sim.scenario import Scenario, dumps, parse
+from agv_core.sim.scenario import Scenario, ScenarioError, dumps, parse
+from agv_core.sim.world import footprint
 from agv_core.vehicle.plant import PlantState
 from app.memory import release_freed_memory
+from app.timeline import MAX_RECORDS, Record, record, states_until
 
 Change = Callable[[Simulation], None]
 OnError = Callable[[str], None]
@@ -33,6 +36,7 @@ LOOKAHEAD_S = 0.5
 HISTORY_S = 30.0  # plant states kept for the live plots
 PATH_STEP_S = 0.1  # the driven path keeps a point this often
 KEPT_FRAMES = 3
+TRUCK_CHECK_EVERY = 5  # an edit is checked against every 5th buffered plant state (0.1 s)
 TRIM_EVERY_S = 10.0  # wall seconds between handing freed heap memory back (app.memory)
 
 
@@ -53,6 +57,7 @@ class View:
     mode: str
     settings: PlannerSettings
     cycle: int
+    replay: bool = False  # a recorded cycle shown by the Timeline, not the live run
 
 
 class Runner:
@@ -142,6 +147,7 @@ class Runner:
                 self.playing = False
             return
         with self._lock:
+            self._records.append(record(self._cycles, frame, states))
             self._states.extend(states)
             self._times.extend(s.t for s in states)
             self._frames = [*self._frames[-(KEPT_FRAMES - 1) :], frame]
@@ -159,6 +165,8 @@ class Runner:
         self._path: list[tuple[float, float]] = [(start.front_x, start.front_y)]
         self._path_t = start.t
         self._cycles = 0
+        self._records: deque[Record] = deque(maxlen=MAX_RECORDS)
+        self.replaying: int | None = None  # the record the Timeline shows, None: live
         self._step_requested = False
         self._anchor_wall = time.perf_counter()
         self._anchor_t = start.t
@@ -201,10 +209,52 @@ class Runner:
             a.psi + w * dpsi,
         )
 
+    def records(self) -> tuple[Record, ...]:
+        """The recorded cycles of this run, oldest first (at most MAX_RECORDS)."""
+        with self._lock:
+            return tuple(self._records)
+
+    def show_record(self, k: int | None) -> None:
+        """Pause and show record ``k`` (0: the oldest kept), or go back to live (None).
+
+        ValueError for a record that is not kept (the Timeline checks first)."""
+        with self._lock:
+            if k is not None and not 0 <= k < len(self._records):
+                raise ValueError(f"no record {k} (there are {len(self._records)})")
+            if k is not None and self.playing:
+                self._anchor(min(self._display_t(time.perf_counter()), self._buffer_end()))
+                self.playing = False
+            self.replaying = k
+
+    def _replay_view(self, k: int) -> View:
+        r = self._records[k]
+        first = r.states[0] if r.states else r.frame.state
+        shown = [*states_until(self._records, k - 1), first]  # up to the truck as shown
+        path = [self._path[0], *((s.front_x, s.front_y) for s in shown)]
+        return View(
+            t=r.t,
+            state=first,
+            pose=(first.X, first.Y, first.z_s, first.phi, first.theta, first.psi),
+            frame=r.frame,
+            outcome=r.frame.outcome,
+            playing=False,
+            lagging=False,
+            path=tuple(path),
+            history=tuple(s for s in shown if s.t >= r.t - HISTORY_S),
+            scenario=self.scenario,
+            mode=self.sim.mode,
+            settings=self.sim.planner.settings,
+            cycle=r.index,
+            replay=True,
+        )
+
     def view(self, now: float | None = None) -> View:
-        """The scene at wall time ``now``: pose interpolated, the newest frame already reached."""
+        """The scene at wall time ``now``: pose interpolated, the newest frame already reached;
+        or the recorded cycle the Timeline shows."""
         now = time.perf_counter() if now is None else now
         with self._lock:
+            if self.replaying is not None and self.replaying < len(self._records):
+                return self._replay_view(self.replaying)
             wanted = self._display_t(now)
             end = self._buffer_end()
             lagging = self.playing and wanted > end and self.sim.outcome == "running"
@@ -237,6 +287,7 @@ class Runner:
     # -- controls (called from GUI threads) -------------------------------------------------
     def play(self) -> None:
         with self._lock:
+            self.replaying = None
             if not self.playing:
                 self._anchor(min(self._anchor_t, self._buffer_end()))
                 self.playing = True
@@ -251,6 +302,7 @@ class Runner:
         """Pause, show everything computed so far, and run one more replanning cycle."""
         self.pause()
         with self._lock:
+            self.replaying = None
             self._anchor(self._buffer_end())
             self._step_requested = True
 
@@ -298,10 +350,22 @@ class Runner:
         """Change the obstacles (``edit`` maps the field to a new one); seen at the next scan.
 
         Raises ScenarioError, and changes nothing, when the scenario loader would refuse the
-        edited field (``loadable``); ``edit`` may raise to refuse, too.
+        edited field (``loadable``) or when an obstacle would touch the truck where it is now
+        (shown or already simulated ahead); ``edit`` may raise to refuse, too.
         """
         with self._lock:
             field = loadable(edit(self.scenario))
+            shown = bisect.bisect_right(self._times, self._display_t(time.perf_counter())) - 1
+            trucks = [*self._states[max(shown, 0) :: TRUCK_CHECK_EVERY], self.sim.plant.state]
+            world = field.world()
+            for state in trucks:
+                hit = world.colliding(
+                    footprint(state.front_x, state.front_y, state.psi, self.sim.vehicle)
+                )
+                if hit:
+                    raise ScenarioError(
+                        "the edited field", f"obstacles[{hit[0]}]", "it would be on the truck"
+                    )
             self.scenario = field
             world = field.world()
         self.post(lambda sim: sim.set_world(world))

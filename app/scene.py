@@ -85,7 +85,7 @@ class Scene:
         self.drawn: tuple[Obstacle, ...] = ()
         self.ground = None
         self.goal = None
-        self._drawn_cycle = -1
+        self._drawn_cycle: tuple[int, bool] | None = None
         self._path_t = -1.0
         self._field_key: tuple | None = None
 
@@ -197,7 +197,7 @@ class Scene:
     def set_rays(self, choice: str) -> None:
         """Draw the rays ``choice`` (one of geometry.RAY_CHOICES) shows, from the next update."""
         self.ray_choice = choice
-        self._drawn_cycle = -1
+        self._drawn_cycle = None
 
     def set_edit(self, mode: str) -> None:
         """Show the gizmos for ``mode`` (one of EDIT_MODES), from the next update."""
@@ -213,8 +213,8 @@ class Scene:
             if len(view.path) > 1 and abs(view.t - self._path_t) >= PATH_PERIOD_S:
                 self._path_t = view.t
                 self.path.points = geo.path_segments(np.array(view.path), 0.15)
-        if view.frame is not None and view.cycle != self._drawn_cycle:
-            self._drawn_cycle = view.cycle
+        if view.frame is not None and (view.cycle, view.replay) != self._drawn_cycle:
+            self._drawn_cycle = (view.cycle, view.replay)
             self._show_frame(view)
 
     def _show_frame(self, view: View) -> None:

@@ -42,6 +42,7 @@ from app.panel import WEIGHT_SLIDERS, Panel
 from app.refusal import Notify, RefusedError
 from app.runner import Runner, View
 from app.scene import Scene
+from app.timeline import describe
 
 DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"
 UPDATE_HZ = 20.0
@@ -136,6 +137,7 @@ class PlannerApp:
         self.runner = Runner(scenario, mode, on_error=self._report)
         self.selected: Obstacle | None = None
         self.cameras = Cameras()
+        self._event_run, self._announced = 0, -1  # the run and its last event paused for
         self.updates = 0
         self.scene = Scene(self.server, self._moved, self._clicked, self._notifier)
         self.panel = Panel(
@@ -206,7 +208,29 @@ class PlannerApp:
             self._loading.remove()
             self.ready.set()
         self.cameras.follow(self.server.get_clients(), truck_pose(view))
+        if not view.replay:
+            self._pause_on_events(view)
         self.updates += 1
+
+    def _pause_on_events(self, view: View) -> None:
+        """Pause (when Pause on events is on) once the display reaches a cycle with an event."""
+        run = id(self.runner.sim)
+        if run != self._event_run:
+            self._event_run, self._announced = run, -1
+        for r in self.runner.records():
+            if r.index <= self._announced or not r.events:
+                continue
+            if r.t > view.t:
+                break
+            self._announced = r.index
+            if view.playing and self.panel.pause_on_events.value:
+                self.runner.pause()
+                self._notifier(None)(
+                    "Paused",
+                    f"{describe(r)} (cycle {r.index}, marked on the Timeline); Play goes on",
+                    "yellow",
+                )
+                break
 
     def _camera(self, client: viser.ClientHandle) -> None:
         self.cameras.follow({client.client_id: client}, truck_pose(self.runner.view()))

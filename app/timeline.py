@@ -8,7 +8,8 @@ oldest dropped first) and start over when the run does (Reset, Mode, a new scena
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import itertools
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from agv_core.sim.closed_loop import Frame
@@ -55,6 +56,6 @@ def describe(r: Record) -> str:
     return ", ".join(EVENT_LABELS[e] for e in r.events) + f" at t = {r.t:.1f} s"
 
 
-def states_until(records: Sequence[Record], upto: int) -> list[PlantState]:
+def states_until(records: Iterable[Record], upto: int) -> list[PlantState]:
     """The recorded plant states of records[0..upto] (thinned), in time order."""
-    return [s for r in records[: upto + 1] for s in r.states]
+    return [s for r in itertools.islice(records, upto + 1) for s in r.states]

@@ -49,6 +49,7 @@ def main() -> None:
             400,
             on_page=lambda page: page.on("pageerror", lambda e: errors.append(f"page: {e}")),
         )
+        app.panel.pause_on_events.value = False  # play on through fallbacks
         app.runner.play()
         # Warm-up: one whole run of the field, so that the solver shapes it needs are built.
         first = app.runner.sim

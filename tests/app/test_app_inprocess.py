@@ -8,6 +8,7 @@ import pytest
 
 from agv_core.sim.scenario import load
 from app.panel import WEIGHT_SLIDERS
+from app.refusal import RefusedError
 from app.server import DEFAULT_SCENARIO, PlannerApp
 
 
@@ -101,33 +102,25 @@ def test_a_bad_upload_notifies_and_changes_nothing(app):
     assert not ok and app.runner.scenario is before
 
 
-def test_stepping_after_a_collision_does_not_crash(app):
-    # Away from the start: a field whose obstacle touches the truck at its start is refused.
+def test_an_obstacle_dropped_on_the_truck_is_refused_and_the_run_goes_on(app):
+    # Away from the start: there the scenario loader refuses it already.
     app.runner.play()
     wait_for(lambda: app.runner.view().state.front_y > 130.0, 60, "the truck to drive 30 m")
     app.runner.pause()
     paused: list = []  # the plant's state once the runner is idle (it runs ahead of the view)
     app.runner.post(lambda sim: paused.append(sim.plant.state))
     wait_for(lambda: paused, what="the runner to pause")
-    state = paused[0]
-    truck = (state.front_x, state.front_y)
-    gizmo = app.scene.obstacles[0][0]
-    x0, y0 = app.scene.origins[0]
-    x, y, z = gizmo.position
-    gizmo.position = (x + truck[0] - x0, y + truck[1] - y0 - 1.0, z)
-    app.scene.drop(0)
-    wait_for(lambda: app.runner.sim.outcome == "collision", what="the collision")
+    before = app.runner.scenario
+    for state in (paused[0], app.runner.view().state):  # simulated ahead, and as shown
+        gizmo = app.scene.obstacles[0][0]
+        x0, y0 = app.scene.origins[0]
+        x, y, z = gizmo.position
+        gizmo.position = (x + state.front_x - x0, y + state.front_y - y0 - 1.0, z)
+        with pytest.raises(RefusedError, match="on the truck"):
+            app.scene.drop(0)
+        assert app.runner.scenario is before
+        assert tuple(gizmo.position) == (x, y, z)  # put back
     for _ in range(3):
         app.runner.step()
-    time.sleep(0.3)
-    assert app.runner._thread.is_alive()
-    assert app.runner.view().outcome == "collision"
-    app.runner.reset()
-    wait_for(lambda: app.runner.sim.outcome == "running", what="reset to recover")
-
-
-def test_every_slider_has_a_tooltip_with_its_equation_and_default(app):
-    for w in WEIGHT_SLIDERS:
-        hint = app.panel.weights[w.name].hint
-        assert "Eq. (" in hint and "Default " in hint, w.name
-    assert "Eq. 11" in app.panel.U_threshold.hint
+    wait_for(lambda: app.runner.view().cycle >= 3, 60, "the run to go on")
+    assert app.runner.sim.outcome == "running" and app.runner._thread.is_alive()

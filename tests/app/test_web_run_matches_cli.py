@@ -42,6 +42,7 @@ def test_playing_to_the_end_gives_the_outcome_and_time_of_agv_simulate(app, name
     app.panel.mode.value = mode
     wait_for(lambda: app.runner.sim.mode == mode and app.runner.view().t == 0.0, what="the mode")
     app.panel.speed.value = 4.0
+    app.panel.pause_on_events.value = False  # a fallback would pause the run
     app.runner.play()
     wait_for(lambda: app.runner.view().outcome != "running", 240, "the run to end")
     sim = app.runner.sim

@@ -232,3 +232,29 @@ def test_download_writes_the_settings_and_loads_back_to_the_same_set_up(session,
     choose(page, "Scenario", "paper_s1")
     choose(page, "Mode", "variable")
     wait_for(lambda: app.runner.sim.mode == "variable", what="back to variable")
+
+
+def test_the_timeline_scrubs_back_to_a_recorded_cycle_and_to_live(session):
+    app, page = session
+    step_and_wait(app, page, 3)
+    records = app.runner.records()
+    n = len(records)
+    assert page.evaluate(SLIDER_NEAR_LABEL, "Replanning cycle")
+    slider = page.locator("[data-test-slider='Replanning cycle']")
+    wait_for(lambda: slider.get_attribute("aria-valuenow") == str(n), 60, "the slider at live")
+    slider.focus()
+    page.keyboard.press("ArrowLeft")
+    page.keyboard.press("ArrowLeft")
+    wait_for(lambda: app.runner.replaying == n - 2, 60, "record n - 2")
+    shown = records[n - 2].states[0]
+    page.wait_for_function(
+        """(y) => { const m = window.__viserMutable; const t = m.nodeRefFromName['/truck'];
+           t.updateMatrixWorld(true);
+           return Math.abs(-t.getWorldPosition(t.position.clone()).x - y) < 0.5; }""",
+        arg=shown.Y,
+        timeout=60000,
+    )
+    page.get_by_text(f"replaying cycle {records[n - 2].index}").wait_for(timeout=30000)
+    page.keyboard.press("End")
+    wait_for(lambda: app.runner.replaying is None, 60, "live")
+    page.get_by_text("live", exact=True).wait_for(timeout=30000)

@@ -1,0 +1,99 @@
+"""The runner's recorded history of replanning cycles and the Timeline built on it, in-process."""
+
+from dataclasses import replace
+
+import pytest
+
+from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.scenario import load
+from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.timeline import MAX_RECORDS, STATES_EVERY, Record, events_of
+from tests.app.test_app_inprocess import wait_for
+
+
+@pytest.fixture
+def app():
+    planner = PlannerApp(load(DEFAULT_SCENARIO), port=0)
+    planner.start()
+    yield planner
+    planner.stop()
+
+
+def steps(app, n: int) -> None:
+    for _ in range(n):
+        cycle = app.runner.view().cycle
+        app.runner.step()
+        wait_for(lambda c=cycle: app.runner.view().cycle > c, 60, "a replan")
+
+
+def test_every_cycle_is_recorded_and_can_be_shown_again(app):
+    steps(app, 3)
+    records = app.runner.records()
+    assert [r.index for r in records] == [0, 1, 2]
+    assert [r.t for r in records] == pytest.approx([0.0, 0.5, 1.0])
+    assert all(len(r.states) == 25 // STATES_EVERY for r in records)  # 0.5 s of 0.02 s steps
+    live = app.runner.view()
+    app.runner.show_record(1)
+    shown = app.runner.view()
+    assert shown.replay and not shown.playing
+    assert shown.t == pytest.approx(0.5) and shown.frame is records[1].frame
+    assert shown.pose[:2] == (records[1].states[0].X, records[1].states[0].Y)
+    first = records[1].states[0]
+    assert shown.path[0] == live.path[0] and shown.path[-1] == (first.front_x, first.front_y)
+    assert shown.history[-1] == first and shown.history[0] == records[0].states[0]
+    app.draw()  # the scene and the panel draw the recorded cycle
+    assert "replaying" in app.panel.timeline_note.content
+    assert app.scene._drawn_cycle == (1, True)
+    with pytest.raises(ValueError):
+        app.runner.show_record(3)
+    app.runner.show_record(None)
+    assert not app.runner.view().replay and app.runner.view().t == live.t
+
+
+def test_the_slider_shows_a_record_and_refuses_what_is_not_recorded(app):
+    steps(app, 2)
+    app.draw()
+    assert app.panel.timeline.max == 2 and app.panel.timeline.value == 2
+    app.panel.timeline.value = 0
+    wait_for(lambda: app.runner.replaying == 0, what="record 0")
+    app.panel.timeline.value = 2  # the right end: live
+    wait_for(lambda: app.runner.replaying is None, what="live")
+    app.panel.timeline.value = 7  # not offered: put back
+    assert app.panel.timeline.value == 2 and app.runner.replaying is None
+
+
+def test_the_history_is_bounded_and_starts_over_with_the_run(app):
+    assert app.runner._records.maxlen == MAX_RECORDS
+    steps(app, 2)
+    app.runner.reset()
+    wait_for(lambda: not app.runner.records(), what="the records to start over")
+    app.runner.step()
+    wait_for(lambda: len(app.runner.records()) == 1, 60, "the first record of the new run")
+
+
+def test_events_are_read_from_the_cycle():
+    sim = Simulation(load(DEFAULT_SCENARIO))
+    states = []
+    frame = sim.cycle(on_step=states.append)
+    assert events_of(frame, states) == ()
+    assert events_of(replace(frame, outcome="collision"), states) == ("collision",)
+    lifted = replace(states[3], F_z_min=(3000.0, 3000.0, 0.0, 2000.0))
+    assert events_of(frame, [*states[:3], lifted]) == ("lift_off",)
+    fallback = replace(frame, plan=replace(frame.plan, is_fallback=True))
+    assert "fallback" in events_of(fallback, states)
+
+
+def test_a_cycle_with_an_event_pauses_the_run_with_a_notification(app):
+    steps(app, 2)
+    notes = []
+    app._notifier = lambda _client: lambda *note: notes.append(note)
+    app.runner.play()
+    with app.runner._lock:  # a cycle that fell back, as the planner records one
+        last = app.runner._records[-1]
+        fell_back = replace(last.frame, plan=replace(last.frame.plan, is_fallback=True))
+        app.runner._records.append(Record(last.index + 1, fell_back, last.states, ("fallback",)))
+    wait_for(lambda: not app.runner.playing, 30, "the pause")
+    assert notes and notes[0][0] == "Paused" and "fallback at t = 0.5 s" in notes[0][1]
+    assert app._announced == last.index + 1
+    app.draw()
+    assert "fallback at t = 0.5 s" in app.panel.timeline_note.content
