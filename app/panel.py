@@ -121,6 +121,11 @@ class Panel:
                 lambda v: one_of("Mode", v, MODES),
                 lambda n, v: None if self._showing else runner.reset(v, on_error=_as_error(n)),
             )
+            run = gui.add_button(
+                "Download run (.zip)",
+                hint="This run's trace.csv, summary.json and figures.png, as agv simulate writes",
+            )
+            run.on_click(self._on(lambda n, e: actions["download_run"](e.client, n)))
             self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0)
             self._checked(
                 self.speed,

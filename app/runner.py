@@ -27,6 +27,7 @@ from agv_core.sim.closed_loop import Frame, Simulation
 from agv_core.sim.scenario import Scenario, ScenarioError, dumps, parse
 from agv_core.sim.world import footprint
 from agv_core.vehicle.plant import PlantState
+from app.archive import RunCopy
 from app.memory import release_freed_memory
 from app.timeline import MAX_RECORDS, Record, record, states_until
 
@@ -165,6 +166,7 @@ class Runner:
         self._path: list[tuple[float, float]] = [(start.front_x, start.front_y)]
         self._path_t = start.t
         self._cycles = 0
+        self._run_started = time.perf_counter()
         self._records: deque[Record] = deque(maxlen=MAX_RECORDS)
         self.replaying: int | None = None  # the record the Timeline shows, None: live
         self._step_requested = False
@@ -345,6 +347,31 @@ class Runner:
             self.scenario = new.scenario
             self.playing = False
             self._restart_timeline()
+
+    def copy_run(self, then: Callable[[RunCopy], None], on_error: OnError | None = None) -> None:
+        """``then(a copy of the run)`` on a thread of its own, the copy taken between cycles."""
+
+        def apply(sim: Simulation) -> None:
+            copy = RunCopy(
+                scenario=sim.scenario,
+                mode=sim.mode,
+                outcome=sim.outcome,
+                time_to_goal=sim.time_to_goal,
+                budget=sim.planner.settings.budget,
+                wall_time=time.perf_counter() - self._run_started,
+                rows=tuple(sim.trace.rows),
+                replans=tuple(sim.trace.replans),
+            )
+
+            def build() -> None:
+                try:
+                    then(copy)
+                except Exception as exc:  # reported to the tab that asked
+                    self._report(exc, on_error)
+
+            threading.Thread(target=build, name="agv-archive", daemon=True).start()
+
+        self.post(apply, on_error)
 
     def edit_field(self, edit: Callable[[Scenario], Scenario]) -> None:
         """Change the obstacles (``edit`` maps the field to a new one); seen at the next scan.

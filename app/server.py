@@ -23,6 +23,7 @@ from shapely import affinity
 from agv_core.planning.settings import PlannerSettings
 from agv_core.sim.scenario import Obstacle, Scenario, ScenarioError, dumps, load, parse
 from app import geometry as geo
+from app.archive import RunCopy, run_archive
 from app.camera import Cameras, Pose
 from app.catalogue import SCENARIOS, Catalogue
 from app.exposure import (
@@ -147,6 +148,7 @@ class PlannerApp:
                 "choose": self.choose,
                 "upload": self.upload,
                 "download": self.download,
+                "download_run": self.download_run,
                 "add": self.add_obstacle,
                 "delete": self.delete_obstacle,
                 "rays": self.scene.set_rays,
@@ -366,6 +368,18 @@ class PlannerApp:
         client.send_file_download(
             f"{stem}.toml", dumps(scenario).encode("utf-8"), save_immediately=True
         )
+
+    def download_run(self, client: viser.ClientHandle, notify: Notify) -> None:
+        """The run so far as agv simulate writes it (trace.csv, summary.json, figures.png)."""
+        notify("Download run", "writing the run's files...", "blue")
+
+        def send(run: RunCopy) -> None:
+            stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", run.scenario.name).strip("._") or "run"
+            client.send_file_download(
+                f"{stem}-{run.mode}-run.zip", run_archive(run), save_immediately=True
+            )
+
+        self.runner.copy_run(send, lambda m: notify("Download run failed", m, "red"))
 
     def _budgeted(self, scenario: Scenario) -> Scenario:
         return scenario if self.budget is None else scenario.with_planner(budget=self.budget)

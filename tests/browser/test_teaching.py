@@ -5,6 +5,9 @@ Software WebGL renders a few frames a second, so the page is small and every wai
 condition, never a fixed sleep.
 """
 
+import json
+import zipfile
+
 import pytest
 from playwright.sync_api import sync_playwright
 
@@ -258,3 +261,26 @@ def test_the_timeline_scrubs_back_to_a_recorded_cycle_and_to_live(session):
     page.keyboard.press("End")
     wait_for(lambda: app.runner.replaying is None, 60, "live")
     page.get_by_text("live", exact=True).wait_for(timeout=30000)
+
+
+def test_download_run_gives_the_files_agv_simulate_writes(session, tmp_path):
+    app, page = session
+    step_and_wait(app, page, 2)
+    replans = len(app.runner.sim.trace.replans)
+    rows = len(app.runner.sim.trace.rows)
+    with page.expect_download(timeout=120000) as download:
+        page.get_by_role("button", name="Download run (.zip)").click()
+    path = tmp_path / "run.zip"
+    download.value.save_as(path)
+    mode = app.runner.sim.mode
+    with zipfile.ZipFile(path) as archive:
+        assert sorted(archive.namelist()) == sorted(
+            [f"{mode}/trace.csv", f"{mode}/summary.json", "figures.png"]
+        )
+        summary = json.loads(archive.read(f"{mode}/summary.json"))
+        trace = archive.read(f"{mode}/trace.csv").decode().splitlines()
+        png = archive.read("figures.png")
+    assert summary["scenario"] == "paper_s1" and summary["replans"] == replans
+    assert summary["outcome"] == "running"
+    assert len(trace) == rows + 1  # the header
+    assert png.startswith(b"\x89PNG")
