@@ -20,6 +20,7 @@ import viser.uplot
 from viser._messages import GuiSliderMark
 
 from agv_core.planning.settings import PlannerSettings
+from app import style
 from app.camera import CAMERA_MODES
 from app.catalogue import SCENARIOS
 from app.geometry import RAY_CHOICES
@@ -121,6 +122,12 @@ class Panel:
                 lambda v: one_of("Mode", v, MODES),
                 lambda n, v: None if self._showing else runner.reset(v, on_error=_as_error(n)),
             )
+            keep = gui.add_button(
+                "Keep as baseline",
+                hint="Keep this run: later runs draw its path as a ghost, its speed in the speed "
+                "plot, and the readout compares the times to goal",
+            )
+            keep.on_click(self._on(lambda n, _e: actions["baseline"](n)))
             run = gui.add_button(
                 "Download run (.zip)",
                 hint="This run's trace.csv, summary.json and figures.png, as agv simulate writes",
@@ -229,7 +236,9 @@ class Panel:
             delete = gui.add_button("Delete selected obstacle")
             delete.on_click(self._on(lambda n, _e: actions["delete"](n)))
         with gui.add_folder("Plots"):
-            self.plot_speed = _plot(gui, "Speed", [("U [m/s]", "red")])
+            self.plot_speed = _plot(
+                gui, "Speed", [("U [m/s]", "red"), ("baseline U [m/s]", _css(style.GHOST))]
+            )
             self.plot_steer = _plot(gui, "Steering angle", [("delta_f [deg]", "blue")])
             self.plot_loads = _plot(
                 gui,
@@ -418,7 +427,7 @@ class Panel:
         self._plotted = key
         h = [s for s in view.history if s.t >= view.t - PLOT_WINDOW_S][::PLOT_EVERY]
         t = np.array([s.t for s in h])
-        self.plot_speed.data = (t, np.array([s.u for s in h]))
+        self.plot_speed.data = (t, np.array([s.u for s in h]), baseline_speed(view.baseline, t))
         self.plot_steer.data = (t, np.degrees([s.delta for s in h]))
         self.plot_loads.data = (
             t,
@@ -426,6 +435,20 @@ class Panel:
             np.array([s.F_z_min[3] for s in h]),
             np.full(len(t), 1000.0),
         )
+
+
+def baseline_speed(baseline, t: np.ndarray) -> np.ndarray:
+    """The baseline run's speed at times ``t`` (NaN where it has none: no line there)."""
+    if baseline is None or len(baseline.t) < 2:
+        return np.full(len(t), np.nan)
+    bt, bu = np.array(baseline.t), np.array(baseline.u)
+    u = np.interp(t, bt, bu)
+    u[(t < bt[0]) | (t > bt[-1])] = np.nan
+    return u
+
+
+def _css(colour: tuple[int, int, int]) -> str:
+    return "rgb({}, {}, {})".format(*colour)
 
 
 def _whole(value: float) -> int:
@@ -493,8 +516,21 @@ def readout(view: View) -> str:
             f"candidates; {status}"
         )
     lines.append(BUDGET_NOTES[view.settings.budget])
+    if view.baseline is not None:
+        lines.append(baseline_line(view))
     state = "playing" if view.playing else "paused"
     if view.lagging:
         state += " - **solving slower than real time**"
     lines.append(f"**outcome** {view.outcome} ({state})")
     return "  \n".join(lines)
+
+
+def baseline_line(view: View) -> str:
+    """The readout's comparison with the baseline run."""
+    b = view.baseline
+    kept = f"reached the goal at {b.time_to_goal:.1f} s" if b.time_to_goal else b.outcome
+    line = f"**baseline** ({b.scenario}, {b.mode}): {kept}"
+    if view.time_to_goal is not None and b.time_to_goal:
+        diff = view.time_to_goal - b.time_to_goal
+        line += f"; this run {view.time_to_goal:.1f} s ({diff:+.1f} s)"
+    return line

@@ -29,7 +29,7 @@ from agv_core.sim.world import footprint
 from agv_core.vehicle.plant import PlantState
 from app.archive import RunCopy
 from app.memory import release_freed_memory
-from app.timeline import MAX_RECORDS, Record, record, states_until
+from app.timeline import MAX_RECORDS, Baseline, Record, baseline_of, record, states_until
 
 Change = Callable[[Simulation], None]
 OnError = Callable[[str], None]
@@ -59,6 +59,8 @@ class View:
     settings: PlannerSettings
     cycle: int
     replay: bool = False  # a recorded cycle shown by the Timeline, not the live run
+    baseline: Baseline | None = None
+    time_to_goal: float | None = None
 
 
 class Runner:
@@ -79,6 +81,7 @@ class Runner:
         self.speed = 1.0
         self.scenario = scenario
         self.sim = Simulation(scenario, mode)
+        self.baseline: Baseline | None = None  # kept across runs until replaced
         self._restart_timeline()
 
     # -- thread -----------------------------------------------------------------------------
@@ -211,6 +214,20 @@ class Runner:
             a.psi + w * dpsi,
         )
 
+    def keep_baseline(self) -> Baseline:
+        """Keep this run (as recorded so far) as the baseline that later runs are drawn with."""
+        with self._lock:
+            sim = self.sim
+            self.baseline = baseline_of(
+                self._records,
+                self._path[0],
+                sim.scenario.name,
+                sim.mode,
+                sim.outcome,
+                sim.time_to_goal,
+            )
+            return self.baseline
+
     def records(self) -> tuple[Record, ...]:
         """The recorded cycles of this run, oldest first (at most MAX_RECORDS)."""
         with self._lock:
@@ -248,6 +265,7 @@ class Runner:
             settings=self.sim.planner.settings,
             cycle=r.index,
             replay=True,
+            baseline=self.baseline,
         )
 
     def view(self, now: float | None = None) -> View:
@@ -283,6 +301,8 @@ class Runner:
                 mode=self.sim.mode,
                 settings=self.sim.planner.settings,
                 cycle=self._cycles,
+                baseline=self.baseline,
+                time_to_goal=self.sim.time_to_goal if t >= end - 1e-9 else None,
             )
         return view
 

@@ -78,6 +78,8 @@ class Scene:
             for key, (colour, width) in TRAJECTORY_STYLE.items()
         }
         self.path = self._lines("/path", style.PATH, 2.0)
+        self.ghost = self._lines("/baseline/path", style.GHOST, 2.5)
+        self._ghost_of = None  # the baseline drawn
         self.obstacles: list[
             tuple[viser.TransformControlsHandle | viser.FrameHandle, viser.MeshHandle]
         ] = []
@@ -213,6 +215,10 @@ class Scene:
             if len(view.path) > 1 and abs(view.t - self._path_t) >= PATH_PERIOD_S:
                 self._path_t = view.t
                 self.path.points = geo.path_segments(np.array(view.path), 0.15)
+        if view.baseline is not self._ghost_of:
+            self._ghost_of = view.baseline
+            path = view.baseline.path if view.baseline is not None else ()
+            self.ghost.points = geo.path_segments(np.array(path, dtype=float).reshape(-1, 2), 0.12)
         if view.frame is not None and (view.cycle, view.replay) != self._drawn_cycle:
             self._drawn_cycle = (view.cycle, view.replay)
             self._show_frame(view)

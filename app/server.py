@@ -149,6 +149,7 @@ class PlannerApp:
                 "upload": self.upload,
                 "download": self.download,
                 "download_run": self.download_run,
+                "baseline": self.keep_baseline,
                 "add": self.add_obstacle,
                 "delete": self.delete_obstacle,
                 "rays": self.scene.set_rays,
@@ -368,6 +369,10 @@ class PlannerApp:
         client.send_file_download(
             f"{stem}.toml", dumps(scenario).encode("utf-8"), save_immediately=True
         )
+
+    def keep_baseline(self, notify: Notify) -> None:
+        b = self.runner.keep_baseline()
+        notify("Baseline kept", f"{b.scenario}, {b.mode}: {b.outcome}", "green")
 
     def download_run(self, client: viser.ClientHandle, notify: Notify) -> None:
         """The run so far as agv simulate writes it (trace.csv, summary.json, figures.png)."""

@@ -59,3 +59,36 @@ def describe(r: Record) -> str:
 def states_until(records: Iterable[Record], upto: int) -> list[PlantState]:
     """The recorded plant states of records[0..upto] (thinned), in time order."""
     return [s for r in itertools.islice(records, upto + 1) for s in r.states]
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A run kept for comparison ("Keep as baseline"): its driven path and speed, how it ended."""
+
+    scenario: str
+    mode: str
+    outcome: str
+    time_to_goal: float | None
+    path: tuple[tuple[float, float], ...]  # front axle, every STATES_EVERY-th plant state
+    t: tuple[float, ...]
+    u: tuple[float, ...]
+
+
+def baseline_of(
+    records: Iterable[Record],
+    start: tuple[float, float],
+    scenario: str,
+    mode: str,
+    outcome: str,
+    time_to_goal: float | None,
+) -> Baseline:
+    states = [s for r in records for s in r.states]
+    return Baseline(
+        scenario,
+        mode,
+        outcome,
+        time_to_goal,
+        (start, *((s.front_x, s.front_y) for s in states)),
+        tuple(s.t for s in states),
+        tuple(s.u for s in states),
+    )

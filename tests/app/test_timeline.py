@@ -2,12 +2,14 @@
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import load
+from app.panel import baseline_line
 from app.server import DEFAULT_SCENARIO, PlannerApp
-from app.timeline import MAX_RECORDS, STATES_EVERY, Record, events_of
+from app.timeline import MAX_RECORDS, STATES_EVERY, Baseline, Record, events_of
 from tests.app.test_app_inprocess import wait_for
 
 
@@ -97,3 +99,32 @@ def test_a_cycle_with_an_event_pauses_the_run_with_a_notification(app):
     assert app._announced == last.index + 1
     app.draw()
     assert "fallback at t = 0.5 s" in app.panel.timeline_note.content
+
+
+def test_a_baseline_is_kept_across_runs_and_drawn_with_them(app):
+    steps(app, 3)
+    recorded = app.runner.records()
+    baseline = app.runner.keep_baseline()
+    assert len(baseline.path) == 1 + sum(len(r.states) for r in recorded)
+    assert baseline.t == tuple(s.t for r in recorded for s in r.states)
+    app.runner.reset()
+    wait_for(lambda: not app.runner.records(), what="the new run")
+    view = app.runner.view()
+    assert view.baseline is baseline
+    steps(app, 2)
+    app.draw()
+    assert app.scene.ghost.points.shape == (len(baseline.path) - 1, 2, 3)
+    t, _u, ghost_u = app.panel.plot_speed.data[:3]
+    inside = (t >= baseline.t[0]) & (t <= baseline.t[-1])
+    assert inside.any() and np.isfinite(ghost_u[inside]).all()
+    assert np.isnan(ghost_u[~inside]).all()
+    assert "**baseline** (paper_s1, variable): running" in app.panel.readout.content
+
+
+def test_the_readout_compares_the_times_to_goal(app):
+    view = app.runner.view()
+    kept = Baseline("paper_s1", "variable", "reached", 27.5, ((0.0, 0.0),), (), ())
+    line = baseline_line(replace(view, baseline=kept, time_to_goal=26.0))
+    assert line == (
+        "**baseline** (paper_s1, variable): reached the goal at 27.5 s; this run 26.0 s (-1.5 s)"
+    )

@@ -284,3 +284,25 @@ def test_download_run_gives_the_files_agv_simulate_writes(session, tmp_path):
     assert summary["outcome"] == "running"
     assert len(trace) == rows + 1  # the header
     assert png.startswith(b"\x89PNG")
+
+
+GHOST_SEGMENTS = """() => {
+  const o = window.__viserMutable.nodeRefFromName['/baseline/path'];
+  let n = -1;
+  if (o) o.traverse(c => { if (c.geometry && c.geometry.attributes.instanceStart)
+      n = c.geometry.attributes.instanceStart.count; });
+  return n;
+}"""
+
+
+def test_keep_as_baseline_draws_the_run_as_a_ghost_in_later_runs(session):
+    app, page = session
+    step_and_wait(app, page, 2)
+    page.get_by_role("button", name="Keep as baseline").click()
+    wait_for(lambda: app.runner.baseline is not None, 60, "the baseline")
+    segments = len(app.runner.baseline.path) - 1
+    assert segments > 10
+    page.get_by_role("button", name="Reset").click()
+    wait_for(lambda: not app.runner.records(), 60, "the new run")
+    page.wait_for_function(f"() => ({GHOST_SEGMENTS})() === {segments}", timeout=60000)
+    page.get_by_text("(paper_s1, variable): running").first.wait_for(timeout=30000)  # readout
