@@ -158,3 +158,13 @@ def goal_arrow(
     """(1, 2, 3) arrow through the goal along the approach direction phi_g."""
     d = np.array([math.cos(phi_g), math.sin(phi_g)]) * length / 2
     return np.array([[[x - d[0], y - d[1], z], [x + d[0], y + d[1], z]]], dtype=np.float32)
+
+
+def speed_segment_colours(trajectory: Trajectory) -> np.ndarray:
+    """(N-1, 2, 3) colours of a trajectory's segments by its planned speed U (style scale)."""
+    u = np.asarray(trajectory.U, dtype=float)
+    if len(u) < 2:
+        return np.zeros((1, 2, 3), dtype=np.uint8)
+    mid = (u[:-1] + u[1:]) / 2
+    colours = np.array(style.speed_colours(mid), dtype=np.uint8)
+    return np.repeat(colours[:, None, :], 2, axis=1)

@@ -53,6 +53,17 @@ def _swatch(colour: RGB, kind: str = "box", opacity: float = 1.0) -> str:
     )
 
 
+def _speed_bar() -> str:
+    low, high = style.SPEED_SCALE
+    (r0, g0, b0), (r1, g1, b1) = style.SLOW, style.FAST
+    return (
+        f'<span style="font-size:0.8em">{low:g}</span><span style="display:inline-block;'
+        f"width:60px;height:6px;margin:0 4px 2px;vertical-align:middle;background:"
+        f'linear-gradient(to right, rgb({r0},{g0},{b0}), rgb({r1},{g1},{b1}))"></span>'
+        f'<span style="font-size:0.8em;margin-right:6px">{high:g} m/s</span>'
+    )
+
+
 def _region(key: str) -> str:
     colour, opacity = style.REGION_STYLE[key]
     return _swatch(colour, opacity=opacity)
@@ -70,7 +81,7 @@ def legend_entries() -> tuple[tuple[str, str], ...]:
         (_region("opening"), "feasible opening"),
         (_region("infeasible"), "infeasible opening"),
         (_region("chosen"), "the chosen sequence"),
-        (_swatch(lines["chosen"][0], "line"), "chosen candidate trajectory"),
+        (_speed_bar(), "chosen trajectory, by planned speed"),
         (_swatch(lines["other"][0], "line"), "other successful candidates"),
         (_swatch(lines["failed"][0], "line"), "failed candidates"),
         (_swatch(style.PATH, "line"), "driven path"),
@@ -81,7 +92,7 @@ def legend_entries() -> tuple[tuple[str, str], ...]:
 
 def legend_html() -> str:
     rows = "".join(
-        f'<div style="font-size:0.85em;line-height:1.6">{swatch}{what}</div>'
+        f'<div style="font-size:0.85em;line-height:1.6">{swatch}<span>{what}</span></div>'
         for swatch, what in legend_entries()
     )
     return f'<div style="padding:2px 0">{rows}</div>'

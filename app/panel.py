@@ -235,9 +235,18 @@ class Panel:
             self.selected = gui.add_markdown("Selected obstacle: none (click one)")
             delete = gui.add_button("Delete selected obstacle")
             delete.on_click(self._on(lambda n, _e: actions["delete"](n)))
+        with gui.add_folder("Why this plan", expand_by_default=False):
+            self.candidates = gui.add_markdown("no replan yet")
+            self._candidates_of: tuple[int, bool] | None = None
         with gui.add_folder("Plots"):
             self.plot_speed = _plot(
-                gui, "Speed", [("U [m/s]", "red"), ("baseline U [m/s]", _css(style.GHOST))]
+                gui,
+                "Speed",
+                [
+                    ("U [m/s]", "red"),
+                    ("baseline U [m/s]", _css(style.GHOST)),
+                    ("planned U [m/s]", _css(style.TRAJECTORY_STYLE["chosen"][0])),
+                ],
             )
             self.plot_steer = _plot(gui, "Steering angle", [("delta_f [deg]", "blue")])
             self.plot_loads = _plot(
@@ -417,6 +426,9 @@ class Panel:
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
         self.readout.content = readout(view)
+        if view.frame is not None and (view.cycle, view.replay) != self._candidates_of:
+            self._candidates_of = (view.cycle, view.replay)
+            self.candidates.content = candidates_table(view)
         self._show_timeline(view)
         at_start = view.t == 0.0 and view.cycle == 0 and not view.playing
         if self.hint.visible != at_start:
@@ -427,7 +439,16 @@ class Panel:
         self._plotted = key
         h = [s for s in view.history if s.t >= view.t - PLOT_WINDOW_S][::PLOT_EVERY]
         t = np.array([s.t for s in h])
-        self.plot_speed.data = (t, np.array([s.u for s in h]), baseline_speed(view.baseline, t))
+        u = np.array([s.u for s in h])
+        planned_t, planned_u = planned_speed(view)
+        ahead = planned_t > (t[-1] if len(t) else -np.inf)
+        t_all = np.concatenate([t, planned_t[ahead]])
+        self.plot_speed.data = (
+            t_all,
+            np.concatenate([u, np.full(int(ahead.sum()), np.nan)]),
+            baseline_speed(view.baseline, t_all),
+            _on_span(t_all, planned_t, planned_u),
+        )
         self.plot_steer.data = (t, np.degrees([s.delta for s in h]))
         self.plot_loads.data = (
             t,
@@ -435,6 +456,44 @@ class Panel:
             np.array([s.F_z_min[3] for s in h]),
             np.full(len(t), 1000.0),
         )
+
+
+def planned_speed(view: View) -> tuple[np.ndarray, np.ndarray]:
+    """The chosen plan's speed profile against time (empty without a plan)."""
+    if view.frame is None or len(view.frame.plan.trajectory.t) < 2:
+        return np.zeros(0), np.zeros(0)
+    traj = view.frame.plan.trajectory
+    t = view.frame.t_start + np.asarray(traj.t, dtype=float)
+    return t[:: max(1, len(t) // 40)], np.asarray(traj.U, dtype=float)[:: max(1, len(t) // 40)]
+
+
+def _on_span(t: np.ndarray, span_t: np.ndarray, span_v: np.ndarray) -> np.ndarray:
+    if len(span_t) < 2:
+        return np.full(len(t), np.nan)
+    v = np.interp(t, span_t, span_v)
+    v[(t < span_t[0]) | (t > span_t[-1])] = np.nan
+    return v
+
+
+def candidates_table(view: View) -> str:
+    """Every candidate of the shown replan: why the chosen one was chosen (lowest cost J of
+    the successful ones, Eq. 26-31)."""
+    plan = view.frame.plan
+    rows = [
+        "| | sequence | status | cost J | iterations | solve |",
+        "|---|---|---|---|---|---|",
+    ]
+    for i, c in enumerate(plan.candidates):
+        mark = "**chosen**" if i == plan.chosen else ("ok" if c.success else "failed")
+        cost = f"{c.cost:.4g}" if np.isfinite(c.cost) else "-"
+        rows.append(
+            f"| {mark} | {'-'.join(map(str, c.sequence))} | {c.status} | {cost} | "
+            f"{c.iterations} | {c.solve_time_s * 1e3:.0f} ms |"
+        )
+    head = f"Replan at t = {view.frame.t_start:.1f} s: " + (
+        f"fallback ({plan.reason})" if plan.is_fallback else "the successful candidate of lowest J"
+    )
+    return head + "\n\n" + "\n".join(rows)
 
 
 def baseline_speed(baseline, t: np.ndarray) -> np.ndarray:

@@ -247,6 +247,11 @@ class Scene:
                 self.regions[key].vertices = vertices
                 self.regions[key].faces = faces
             self.outlines.points = geo.outline_segments(frame.region)
-            self.candidates["chosen"].points = geo.trajectory_segments([plan.trajectory], 0.4)
+            chosen_segments = geo.trajectory_segments([plan.trajectory], 0.4)
+            self.candidates["chosen"].points = chosen_segments
+            if len(plan.trajectory.x) > 1:  # coloured by its planned speed (Legend: scale)
+                self.candidates["chosen"].colors = geo.speed_segment_colours(plan.trajectory)
+            else:
+                self.candidates["chosen"].colors = np.zeros(chosen_segments.shape, np.uint8)
             self.candidates["other"].points = geo.trajectory_segments(others, 0.35)
             self.candidates["failed"].points = geo.trajectory_segments(failed, 0.3)

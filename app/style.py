@@ -24,3 +24,16 @@ TRAJECTORY_STYLE: dict[str, tuple[RGB, float]] = {  # colour, width in pixels
 PATH: RGB = (20, 20, 20)
 GOAL: RGB = (220, 0, 160)
 GHOST: RGB = (150, 60, 220)  # the baseline run's driven path
+SPEED_SCALE = (0.0, 30.0)  # [m/s] the chosen trajectory's colour scale
+SLOW: RGB = (40, 90, 255)
+FAST: RGB = (255, 40, 20)
+
+
+def speed_colours(u) -> list[RGB]:
+    """The colour of each speed on the SLOW..FAST scale over SPEED_SCALE."""
+    low, high = SPEED_SCALE
+    out = []
+    for value in u:
+        w = min(max((float(value) - low) / (high - low), 0.0), 1.0)
+        out.append(tuple(round(a + w * (b - a)) for a, b in zip(SLOW, FAST, strict=True)))
+    return out

@@ -52,7 +52,7 @@ def test_the_legend_names_every_colour(session):
         "feasible opening",
         "infeasible opening",
         "the chosen sequence",
-        "chosen candidate trajectory",
+        "chosen trajectory, by planned speed",
         "failed candidates",
         "ghost: the baseline run's path",
     ):
@@ -306,3 +306,29 @@ def test_keep_as_baseline_draws_the_run_as_a_ghost_in_later_runs(session):
     wait_for(lambda: not app.runner.records(), 60, "the new run")
     page.wait_for_function(f"() => ({GHOST_SEGMENTS})() === {segments}", timeout=60000)
     page.get_by_text("(paper_s1, variable): running").first.wait_for(timeout=30000)  # readout
+
+
+CHOSEN_COLOURS = """() => {
+  const o = window.__viserMutable.nodeRefFromName['/trajectories/chosen'];
+  const seen = new Set();
+  if (o) o.traverse(c => {
+    const a = c.geometry && c.geometry.attributes.instanceColorStart;
+    if (a) for (let i = 0; i < a.count; i++) seen.add([a.getX(i), a.getY(i), a.getZ(i)].join());
+  });
+  return seen.size;
+}"""
+
+
+def test_why_this_plan_lists_the_candidates_and_colours_the_chosen_one_by_speed(session):
+    app, page = session
+    step_and_wait(app, page, 1)
+    page.get_by_text("Why this plan", exact=True).click()
+    plan = app.runner.view().frame.plan
+    page.get_by_text(f"Replan at t = {app.runner.view().frame.t_start:.1f} s").wait_for(
+        timeout=30000
+    )
+    if plan.chosen is not None:
+        page.get_by_role("cell", name="chosen", exact=True).wait_for(timeout=30000)
+    assert page.get_by_role("row").count() >= len(plan.candidates) + 1
+    page.wait_for_function(f"() => ({CHOSEN_COLOURS})() > 3", timeout=60000)
+    page.get_by_text("Why this plan", exact=True).click()

@@ -1,0 +1,39 @@
+"""Why this plan, in-process: the chosen trajectory coloured by its planned speed, its speed
+profile in the speed plot, and every candidate's status, cost, iterations and solve time."""
+
+import numpy as np
+import pytest
+
+from agv_core.sim.scenario import load
+from app import style
+from app.server import DEFAULT_SCENARIO, PlannerApp
+from tests.app.test_timeline import steps
+
+
+@pytest.fixture
+def app():
+    planner = PlannerApp(load(DEFAULT_SCENARIO), port=0)
+    planner.start()
+    yield planner
+    planner.stop()
+
+
+def test_the_chosen_plan_is_explained(app):
+    steps(app, 2)
+    app.draw()
+    view = app.runner.view()
+    plan = view.frame.plan
+    traj = plan.trajectory
+    colours = app.scene.candidates["chosen"].colors
+    assert colours.shape == (len(traj.x) - 1, 2, 3)
+    mid = (traj.U[0] + traj.U[1]) / 2
+    assert tuple(colours[0, 0]) == style.speed_colours([mid])[0]
+    t, u, _ghost, planned = app.panel.plot_speed.data
+    ahead = t > view.t + 1e-9
+    assert ahead.any() and np.isnan(u[ahead]).all()  # the plan goes beyond the present
+    assert np.isfinite(planned[ahead]).any()
+    table = app.panel.candidates.content
+    assert table.count("\n| ") == len(plan.candidates) + 1  # the header and a row each
+    if plan.chosen is not None:
+        assert "| **chosen** |" in table
+        assert f"{plan.best.iterations} |" in table
