@@ -13,7 +13,7 @@ from agv_core.regions.types import SafeRegion
 from agv_core.sensing.lidar import Scan
 from app import style
 
-OBSTACLE_HEIGHT = 2.5
+OBSTACLE_HEIGHT = 4.0  # [m] tall enough to read as walls from the chase camera
 GROUND_MARGIN = 300.0  # [m] the ground grid is this much wider than the start-goal span
 
 

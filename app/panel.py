@@ -247,12 +247,16 @@ class Panel:
                     ("baseline U [m/s]", _css(style.GHOST)),
                     ("planned U [m/s]", _css(style.TRAJECTORY_STYLE["chosen"][0])),
                 ],
+                "U [m/s]",
             )
-            self.plot_steer = _plot(gui, "Steering angle", [("delta_f [deg]", "blue")])
+            self.plot_steer = _plot(
+                gui, "Steering angle", [("delta_f [deg]", "blue")], "delta_f [deg]"
+            )
             self.plot_loads = _plot(
                 gui,
                 "Rear tire loads",
                 [("F_zrl [N]", "green"), ("F_zrr [N]", "orange"), ("1000 N", "black")],
+                "F_z [N]",
             )
         self._plotted = (-1.0, -1)
 
@@ -527,8 +531,8 @@ def _as_error(notify: Notify) -> Callable[[str], None]:
     return lambda message: notify("That did not work", message, "red")
 
 
-def _plot(gui, title: str, series: list[tuple[str, str]]):
-    """A live uPlot against time with one line per (label, colour)."""
+def _plot(gui, title: str, series: list[tuple[str, str]], y_label: str):
+    """A live uPlot against time with one line per (label, colour); axes labelled."""
     return gui.add_uplot(
         tuple(np.zeros(1) for _ in range(len(series) + 1)),
         (
@@ -537,6 +541,7 @@ def _plot(gui, title: str, series: list[tuple[str, str]]):
         ),
         title=title,
         scales={"x": viser.uplot.Scale(time=False, auto=True)},
+        axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(label=y_label)),
         aspect=2.0,
     )
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 RGB = tuple[int, int, int]
 
 TRUCK: RGB = (92, 104, 60)  # the cab and bed of assets/truck.glb
-OBSTACLE: RGB = (110, 110, 120)
+OBSTACLE: RGB = (150, 95, 60)  # brick: apart from the grey ground and every region colour
 RAY_HIT: RGB = (230, 40, 40)
 RAY_MISS: RGB = (120, 170, 240)
 REGION_STYLE: dict[str, tuple[RGB, float]] = {  # colour, opacity

@@ -37,3 +37,9 @@ def test_the_chosen_plan_is_explained(app):
     if plan.chosen is not None:
         assert "| **chosen** |" in table
         assert f"{plan.best.iterations} |" in table
+
+
+def test_every_plot_has_labelled_axes(app):
+    for plot in (app.panel.plot_speed, app.panel.plot_steer, app.panel.plot_loads):
+        x, y = plot.axes
+        assert x["label"] == "t [s]" and "[" in y["label"]

@@ -13,6 +13,7 @@ from playwright.sync_api import sync_playwright
 
 from agv_core.planning.settings import Weights
 from agv_core.sim.scenario import load
+from app import style
 from app.headless import launch, next_frames, open_planner
 from app.legend import legend_entries
 from app.server import DEFAULT_SCENARIO, PlannerApp
@@ -332,3 +333,26 @@ def test_why_this_plan_lists_the_candidates_and_colours_the_chosen_one_by_speed(
     assert page.get_by_role("row").count() >= len(plan.candidates) + 1
     page.wait_for_function(f"() => ({CHOSEN_COLOURS})() > 3", timeout=60000)
     page.get_by_text("Why this plan", exact=True).click()
+
+
+PRISM = """(name) => {
+  const o = window.__viserMutable.nodeRefFromName[name];
+  let mesh = null;
+  o.traverse(c => { if (c.isMesh && !mesh) mesh = c; });
+  mesh.geometry.computeBoundingBox();
+  const b = mesh.geometry.boundingBox;
+  const c = mesh.material.color;
+  return {height: b.max.y - b.min.y, depth: b.max.z - b.min.z, width: b.max.x - b.min.x,
+          hex: c.getHexString()};  // sRGB, as the server sent it
+}"""
+
+
+def test_obstacles_are_walls_in_a_colour_of_their_own(session):
+    _, page = session
+    prism = page.evaluate(PRISM, "/obstacles/o0/prism")
+    # three.js is Y-up, but a mesh's own geometry keeps the scene's axes: z is up.
+    assert prism["depth"] == pytest.approx(4.0, abs=0.01)
+    shown = [int(prism["hex"][i : i + 2], 16) for i in (0, 2, 4)]
+    expected = list(style.OBSTACLE)
+    assert shown == pytest.approx(expected, abs=2)
+    assert expected not in [list(c) for c, _ in style.REGION_STYLE.values()]
