@@ -230,6 +230,12 @@ class Panel:
             self.upload = upload
             download = gui.add_button("Download field (.toml)")
             download.on_click(self._on(lambda _n, e: actions["download"](e.client)))
+            undo = gui.add_button(
+                "Undo last edit",
+                hint="Take back the last move, turn, addition "
+                "or deletion (the newest 20, since the field was loaded)",
+            )
+            undo.on_click(self._on(lambda n, _e: actions["undo"](n)))
             add = gui.add_button("Add obstacle")
             add.on_click(self._on(lambda n, _e: actions["add"](n)))
             self.selected = gui.add_markdown("Selected obstacle: none (click one)")

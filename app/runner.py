@@ -393,12 +393,13 @@ class Runner:
 
         self.post(apply, on_error)
 
-    def edit_field(self, edit: Callable[[Scenario], Scenario]) -> None:
+    def edit_field(self, edit: Callable[[Scenario], Scenario]) -> Scenario:
         """Change the obstacles (``edit`` maps the field to a new one); seen at the next scan.
 
         Raises ScenarioError, and changes nothing, when the scenario loader would refuse the
         edited field (``loadable``) or when an obstacle would touch the truck where it is now
-        (shown or already simulated ahead); ``edit`` may raise to refuse, too.
+        (shown or already simulated ahead); ``edit`` may raise to refuse, too. Returns the
+        field as it was before.
         """
         with self._lock:
             field = loadable(edit(self.scenario))
@@ -413,9 +414,9 @@ class Runner:
                     raise ScenarioError(
                         "the edited field", f"obstacles[{hit[0]}]", "it would be on the truck"
                     )
-            self.scenario = field
-            world = field.world()
+            before, self.scenario = self.scenario, field
         self.post(lambda sim: sim.set_world(world))
+        return before
 
     def change_settings(
         self,

@@ -47,6 +47,9 @@ from app.timeline import describe
 
 DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"
 UPDATE_HZ = 20.0
+ADD_SPOTS = ((60.0, 15.0), (60.0, -15.0), (60.0, 0.0), (90.0, 15.0), (90.0, -15.0), (40.0, 15.0))
+ADD_CLEARANCE = 3.0  # [m] an added obstacle keeps this far from the others
+UNDO_KEPT = 20  # field edits that Undo can take back
 ERRORS_KEPT = 200  # the newest error messages kept in PlannerApp.errors
 ORIGINS_LOGGED = 32  # distinct refused origins printed on the console
 
@@ -138,6 +141,8 @@ class PlannerApp:
         self.runner = Runner(scenario, mode, on_error=self._report)
         self.selected: Obstacle | None = None
         self.cameras = Cameras()
+        self._undo: deque[Scenario] = deque(maxlen=UNDO_KEPT)  # fields before the last edits
+        self._undo_lock = threading.Lock()
         self._event_run, self._announced = 0, -1  # the run and its last event paused for
         self.updates = 0
         self.scene = Scene(self.server, self._moved, self._clicked, self._notifier)
@@ -150,6 +155,7 @@ class PlannerApp:
                 "download": self.download,
                 "download_run": self.download_run,
                 "baseline": self.keep_baseline,
+                "undo": self.undo,
                 "add": self.add_obstacle,
                 "delete": self.delete_obstacle,
                 "rays": self.scene.set_rays,
@@ -286,14 +292,28 @@ class PlannerApp:
             )
 
     # -- field edits --------------------------------------------------------------------------
-    def _edit(self, title: str, edit) -> None:
-        """Apply a field edit; the loader's objection to the edited field becomes a refusal."""
+    def _edit(self, title: str, edit, undoing: bool = False) -> None:
+        """Apply a field edit; the loader's objection to the edited field becomes a refusal.
+        The field before it is kept for Undo (the newest UNDO_KEPT)."""
         try:
-            self.runner.edit_field(edit)
+            before = self.runner.edit_field(edit)
         except ScenarioError as exc:
             where = f"{exc.where}: " if exc.where else ""
             raise RefusedError(title, f"{where}{exc.problem}") from None
+        if not undoing:
+            self._undo.append(before)
         self.panel.show_edited()
+
+    def undo(self, _notify: Notify | None = None) -> None:
+        """Put the field back as it was before the last edit (refused if that is not allowed
+        now, e.g. the truck is where the obstacle was)."""
+        with self._undo_lock:
+            if not self._undo:
+                raise RefusedError("Undo refused", "no edit to undo since the field was loaded")
+            previous = self._undo[-1]
+            self.selected = None
+            self._edit("Undo refused", lambda _field: previous, undoing=True)
+            self._undo.pop()
 
     def _moved(self, obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> None:
         """A gizmo was dropped: ``obstacle`` (as drawn) is turned and shifted, if allowed."""
@@ -306,11 +326,23 @@ class PlannerApp:
             self.panel.selected.content = f"Selected obstacle: {field.obstacles.index(obstacle)}"
 
     def add_obstacle(self, _notify: Notify | None = None) -> None:
+        """A 10 m square ahead of the truck, in the first of ADD_SPOTS clear of every obstacle
+        (by ADD_CLEARANCE); refused when none is."""
         s = self.runner.view().state
-        x = s.front_x + 60.0 * math.cos(s.psi) + 15.0 * math.sin(s.psi)
-        y = s.front_y + 60.0 * math.sin(s.psi) - 15.0 * math.cos(s.psi)
-        square = Obstacle(vertices=((x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5)))
-        self._edit("Add refused", lambda f: replace(f, obstacles=(*f.obstacles, square)))
+        world = self.runner.scenario.world()
+        c, n = math.cos(s.psi), math.sin(s.psi)
+        for ahead, right in ADD_SPOTS:
+            x = s.front_x + ahead * c + right * n
+            y = s.front_y + ahead * n - right * c
+            square = Obstacle(
+                vertices=((x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5))
+            )
+            if not world.colliding(square.polygon().buffer(ADD_CLEARANCE)):
+                self._edit(
+                    "Add refused", lambda f, o=square: replace(f, obstacles=(*f.obstacles, o))
+                )
+                return
+        raise RefusedError("Add refused", "no free space ahead of the truck for a 10 m square")
 
     def delete_obstacle(self, _notify: Notify | None = None) -> None:
         if self.selected is None:
@@ -392,6 +424,7 @@ class PlannerApp:
     def _load(self, scenario: Scenario, label: str, notify: Notify | None) -> None:
         scenario = self._budgeted(scenario)
         self.selected = None
+        self._undo.clear()
         on_error = None if notify is None else lambda m: notify("Load failed", m, "red")
         mode = dict(scenario.planner).get("mode")
         self.runner.load(scenario, on_error, mode)

@@ -124,3 +124,26 @@ def test_an_obstacle_dropped_on_the_truck_is_refused_and_the_run_goes_on(app):
         app.runner.step()
     wait_for(lambda: app.runner.view().cycle >= 3, 60, "the run to go on")
     assert app.runner.sim.outcome == "running" and app.runner._thread.is_alive()
+
+
+def test_undo_takes_back_the_last_edits_in_turn(app):
+    default = load(DEFAULT_SCENARIO)
+    app.add_obstacle()
+    added = app.runner.scenario.obstacles[-1].polygon()
+    assert len(app.runner.scenario.obstacles) == 4
+    assert not any(o.intersects(added.buffer(3.0)) for o in default.world().obstacles)
+    gizmo = app.scene.obstacles[0][0]
+    wait_for(lambda: len(app.scene.obstacles) == 4, what="the added obstacle drawn")
+    gizmo = app.scene.obstacles[0][0]
+    x, y, z = gizmo.position
+    gizmo.position = (x + 7.0, y, z)
+    app.scene.drop(0)
+    assert app.runner.scenario.obstacles[0] != default.obstacles[0]
+    app.undo()
+    assert app.runner.scenario.obstacles[0] == default.obstacles[0]
+    assert len(app.runner.scenario.obstacles) == 4
+    app.undo()
+    assert app.runner.scenario == default
+    with pytest.raises(RefusedError, match="no edit to undo"):
+        app.undo()
+    wait_for(lambda: len(app.runner.sim.world.obstacles) == 3, what="the planner's field")
