@@ -3,7 +3,8 @@
     python scripts/screenshot.py [--out docs/img/web_planner.png] [--seconds 6]
 
 Starts the planner on the default scenario, lets it drive for a few simulated seconds, opens
-the page in Debian's headless Chromium and saves a screenshot.
+the page in Debian's headless Chromium (chase camera, Legend open) and saves a screenshot
+without the client's notifications.
 """
 
 from __future__ import annotations
@@ -38,6 +39,10 @@ def main() -> None:
         page.wait_for_function(
             "() => window.__viserMutable && '/truck' in window.__viserMutable.nodeRefFromName"
         )
+        # The client's own notice about software WebGL (headless Chromium has no GPU) is about
+        # the test machine, not the planner: hidden, with any other notification.
+        page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
+        page.get_by_text("Legend", exact=True).click()  # show what the colours mean
         next_frames(page, 8)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(args.out))
