@@ -36,6 +36,7 @@ PLOT_HZ = 2.0  # plot updates a second (each sends the whole window)
 PLOT_EVERY = 5  # plot every 5th plant step (0.1 s)
 MODES = ("variable", "constant")
 RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
+RESIZE_BUTTONS = ("Shrink", "Grow")
 SPEED_RANGE = (0.25, 4.0, 0.25)  # playback speed: low, high, step
 U_THRESHOLD_RANGE = (5.0, 29.0, 0.5)
 RAYS_HINT = (
@@ -239,6 +240,14 @@ class Panel:
             add = gui.add_button("Add obstacle")
             add.on_click(self._on(lambda n, _e: actions["add"](n)))
             self.selected = gui.add_markdown("Selected obstacle: none (click one)")
+            resize = gui.add_button_group("Resize selected", RESIZE_BUTTONS)
+            resize.on_click(
+                self._on(
+                    lambda n, e: actions["resize"](
+                        one_of("Resize selected", e.target.value, RESIZE_BUTTONS), n
+                    )
+                )
+            )
             delete = gui.add_button("Delete selected obstacle")
             delete.on_click(self._on(lambda n, _e: actions["delete"](n)))
         with gui.add_folder("Why this plan", expand_by_default=False):

@@ -49,6 +49,7 @@ DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"
 UPDATE_HZ = 20.0
 ADD_SPOTS = ((60.0, 15.0), (60.0, -15.0), (60.0, 0.0), (90.0, 15.0), (90.0, -15.0), (40.0, 15.0))
 ADD_CLEARANCE = 3.0  # [m] an added obstacle keeps this far from the others
+RESIZE_FACTOR = 1.25  # Grow multiplies an obstacle's size by this, Shrink divides
 UNDO_KEPT = 20  # field edits that Undo can take back
 ERRORS_KEPT = 200  # the newest error messages kept in PlannerApp.errors
 ORIGINS_LOGGED = 32  # distinct refused origins printed on the console
@@ -64,6 +65,14 @@ def moved(obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> Obstacl
         )
     polygon = affinity.rotate(obstacle.polygon(), yaw, origin="centroid", use_radians=True)
     polygon = affinity.translate(polygon, *shift)
+    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
+
+
+def resized(obstacle: Obstacle, factor: float) -> Obstacle:
+    """The obstacle scaled by ``factor`` about its centroid (a circle: its radius)."""
+    if obstacle.center is not None:
+        return Obstacle(center=obstacle.center, radius=_mm(obstacle.radius * factor))
+    polygon = affinity.scale(obstacle.polygon(), factor, factor, origin="centroid")
     return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
 
 
@@ -156,6 +165,7 @@ class PlannerApp:
                 "download_run": self.download_run,
                 "baseline": self.keep_baseline,
                 "undo": self.undo,
+                "resize": self.resize_selected,
                 "add": self.add_obstacle,
                 "delete": self.delete_obstacle,
                 "rays": self.scene.set_rays,
@@ -343,6 +353,26 @@ class PlannerApp:
                 )
                 return
         raise RefusedError("Add refused", "no free space ahead of the truck for a 10 m square")
+
+    def resize_selected(self, label: str, _notify: Notify | None = None) -> None:
+        """Grow or shrink the selected obstacle about its centroid by RESIZE_FACTOR."""
+        if self.selected is None:
+            raise RefusedError("Resize refused", "click an obstacle first, then resize it")
+        chosen = self.selected
+        factor = RESIZE_FACTOR if label == "Grow" else 1.0 / RESIZE_FACTOR
+        bigger = resized(chosen, factor)
+
+        def edit(field: Scenario) -> Scenario:
+            if chosen not in field.obstacles:
+                raise RefusedError(
+                    "Resize refused", "the selected obstacle has changed; click it again"
+                )
+            obstacles = list(field.obstacles)
+            obstacles[obstacles.index(chosen)] = bigger
+            return replace(field, obstacles=tuple(obstacles))
+
+        self._edit("Resize refused", edit)
+        self.selected = bigger
 
     def delete_obstacle(self, _notify: Notify | None = None) -> None:
         if self.selected is None:

@@ -6,7 +6,9 @@ Prints the resident memory at the start (after a first whole run of the field ha
 solver shapes it needs) and at the end, and every minute in between, the scene
 update rate, the real-time factor (simulated seconds per wall second while playing) and how
 many errors were logged. When a run ends (goal, collision...) it is reset and played again.
-Targets: RSS growth <= 10 %, update rate >= 10 Hz, no exception.
+Targets: RSS growth <= 10 %, update rate >= 10 Hz, no exception. It also prints the most
+Timeline records held at once (bounded by ``timeline.MAX_RECORDS`` and restarted with every
+run) and plays with Pause on events off.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from playwright.sync_api import sync_playwright
 from agv_core.sim.scenario import load
 from app.headless import launch, open_planner
 from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.timeline import MAX_RECORDS
 
 
 def rss_mb() -> float:
@@ -60,7 +63,7 @@ def main() -> None:
         time.sleep(5.0)
         rss_start, updates_start, wall_start = rss_mb(), app.updates, time.perf_counter()
         next_report = wall_start + 60.0
-        sim_seconds, last_t, resets = 0.0, app.runner.view().t, 0
+        sim_seconds, last_t, resets, most_records = 0.0, app.runner.view().t, 0, 0
         end = wall_start + args.minutes * 60.0
         while time.perf_counter() < end:
             time.sleep(1.0)
@@ -69,6 +72,7 @@ def main() -> None:
                 print(f"minute {minute:3d}: RSS {rss_mb():7.1f} MB", flush=True)
                 next_report += 60.0
             view = app.runner.view()
+            most_records = max(most_records, len(app.runner.records()))
             if view.t >= last_t:
                 sim_seconds += view.t - last_t
             last_t = view.t
@@ -87,6 +91,8 @@ def main() -> None:
             "real_time_factor": sim_seconds / wall,
             "runs_restarted": resets,
             "errors": len(errors),
+            "most_records_held": most_records,  # the Timeline's, at most timeline.MAX_RECORDS
+            "records_bound": MAX_RECORDS,
         }
         browser.close()
     app.stop()

@@ -147,3 +147,23 @@ def test_undo_takes_back_the_last_edits_in_turn(app):
     with pytest.raises(RefusedError, match="no edit to undo"):
         app.undo()
     wait_for(lambda: len(app.runner.sim.world.obstacles) == 3, what="the planner's field")
+
+
+def test_a_selected_obstacle_grows_and_shrinks_about_its_centroid(app):
+    default = load(DEFAULT_SCENARIO)
+    with pytest.raises(RefusedError, match="click an obstacle first"):
+        app.resize_selected("Grow")
+    app._clicked(default.obstacles[0])
+    app.resize_selected("Grow")
+    grown = app.runner.scenario.world().obstacles[0]
+    before = default.world().obstacles[0]
+    assert grown.area == pytest.approx(before.area * 1.25**2)
+    assert (grown.centroid.x, grown.centroid.y) == pytest.approx(
+        (before.centroid.x, before.centroid.y)
+    )
+    app._clicked(default.obstacles[1])  # a circle: its radius
+    app.resize_selected("Shrink")
+    assert app.runner.scenario.obstacles[1].radius == pytest.approx(10.0 / 1.25, abs=1e-3)
+    app.undo()
+    app.undo()
+    assert app.runner.scenario == default

@@ -17,7 +17,13 @@ from app import style
 from app.headless import launch, next_frames, open_planner
 from app.legend import legend_entries
 from app.server import DEFAULT_SCENARIO, PlannerApp
-from tests.browser.test_web_planner import GIZMO_LINES, GIZMO_SHOWN, SLIDER_NEAR_LABEL, wait_for
+from tests.browser.test_web_planner import (
+    GIZMO_LINES,
+    GIZMO_SHOWN,
+    PROJECT,
+    SLIDER_NEAR_LABEL,
+    wait_for,
+)
 
 
 @pytest.fixture(scope="module")
@@ -360,3 +366,27 @@ def test_obstacles_are_walls_in_a_colour_of_their_own(session):
     expected = list(style.OBSTACLE)
     assert shown == pytest.approx(expected, abs=2)
     assert expected not in [list(c) for c, _ in style.REGION_STYLE.values()]
+
+
+def test_a_clicked_obstacle_grows_with_the_button(session):
+    app, page = session
+    page.set_viewport_size({"width": 1400, "height": 600})  # the field left of the panel
+    page.get_by_role("button", name="Top view").click()
+    page.wait_for_function(f"() => ({CAMERA})().height > 150", timeout=60000)
+    next_frames(page, 3)
+    x, y = page.evaluate(PROJECT, ["/obstacles/o0", 0.0, 0.0])
+    panel = page.get_by_text("Replanning cycle").bounding_box()
+    assert x < panel["x"] - 20, (x, panel)
+    page.mouse.click(x, y)
+    page.get_by_text("Selected obstacle: 0").wait_for(timeout=60000)
+    before = app.runner.scenario.world().obstacles[0].area
+    page.get_by_role("button", name="Grow").click()
+    wait_for(
+        lambda: app.runner.scenario.world().obstacles[0].area == pytest.approx(before * 1.5625),
+        60,
+        "the obstacle to grow",
+    )
+    page.get_by_role("button", name="Undo last edit").click()
+    wait_for(lambda: app.runner.scenario == load(DEFAULT_SCENARIO), 60, "the undo")
+    page.get_by_role("button", name="Chase").click()
+    page.set_viewport_size({"width": 800, "height": 600})
