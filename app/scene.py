@@ -9,7 +9,6 @@ goes to the tab that dropped it.
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import viser
@@ -21,17 +20,13 @@ from app import style
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import View
 from app.style import REGION_STYLE, TRAJECTORY_STYLE
+from app.truck import Truck
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
 EDIT_MODES = ("off", "move", "turn")  # the gizmos: hidden, x/y arrows and square, yaw ring
 GIZMO_SCALE = 10.0
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
 ObstacleClicked = Callable[[Obstacle, Notify], None]
-
-
-def truck_glb() -> bytes:
-    return (ASSETS / "truck.glb").read_bytes()
 
 
 class Scene:
@@ -47,7 +42,7 @@ class Scene:
         self.server = server
         self.on_moved, self.on_clicked, self.notifier = on_moved, on_clicked, notifier
         scene = server.scene
-        self.truck = scene.add_glb("/truck", truck_glb())
+        self.truck = Truck(server)
         self.rays = self._lines("/lidar/rays", (200, 200, 200), 1.0)
         self.hits = scene.add_point_cloud(
             "/lidar/hits",
@@ -207,11 +202,8 @@ class Scene:
 
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
-        X, Y, z, roll, pitch, yaw = view.pose
-        wxyz = vtf.SO3.from_rpy_radians(roll, pitch, yaw).wxyz
         with self.server.atomic():
-            self.truck.position = (X, Y, z)
-            self.truck.wxyz = wxyz
+            self.truck.show(view.state, view.pose, view.t)
             if len(view.path) > 1 and abs(view.t - self._path_t) >= PATH_PERIOD_S:
                 self._path_t = view.t
                 self.path.points = geo.path_segments(np.array(view.path), 0.15)

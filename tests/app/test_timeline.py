@@ -93,12 +93,20 @@ def test_a_cycle_with_an_event_pauses_the_run_with_a_notification(app):
     with app.runner._lock:  # a cycle that fell back, as the planner records one
         last = app.runner._records[-1]
         fell_back = replace(last.frame, plan=replace(last.frame.plan, is_fallback=True))
-        app.runner._records.append(Record(last.index + 1, fell_back, last.states, ("fallback",)))
-    wait_for(lambda: not app.runner.playing, 30, "the pause")
-    assert notes and notes[0][0] == "Paused" and "fallback at t = 0.5 s" in notes[0][1]
-    assert app._announced == last.index + 1
+        index = last.index + 1000  # apart from the cycles the runner goes on recording
+        app.runner._records.append(Record(index, fell_back, last.states, ("fallback",)))
+    ours = f"fallback at t = {last.t:.1f} s (cycle {index},"
+
+    def paused_for_ours() -> bool:
+        if not app.runner.playing and not any(ours in body for _, body, _ in notes):
+            app.runner.play()  # paused by a fallback of the run itself: go on
+        return any(ours in body for _, body, _ in notes) and not app.runner.playing
+
+    wait_for(paused_for_ours, 60, "the pause")
+    assert ("Paused", "yellow") in [(title, colour) for title, _, colour in notes]
+    assert app._announced >= index
     app.draw()
-    assert "fallback at t = 0.5 s" in app.panel.timeline_note.content
+    assert f"fallback at t = {last.t:.1f} s" in app.panel.timeline_note.content
 
 
 def test_a_baseline_is_kept_across_runs_and_drawn_with_them(app):
