@@ -17,11 +17,18 @@ from dataclasses import dataclass, replace
 import numpy as np
 import viser
 import viser.uplot
+from viser._messages import GuiSliderMark
 
 from agv_core.planning.settings import PlannerSettings
+from app import style
+from app.camera import CAMERA_MODES
 from app.catalogue import SCENARIOS
+from app.geometry import RAY_CHOICES
+from app.legend import U_THRESHOLD_HINT, legend_html, weight_hint
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import Runner, View
+from app.scene import EDIT_MODES
+from app.timeline import describe
 
 __all__ = ["SCENARIOS", "Panel", "readout"]
 PLOT_WINDOW_S = 30.0
@@ -29,8 +36,29 @@ PLOT_HZ = 2.0  # plot updates a second (each sends the whole window)
 PLOT_EVERY = 5  # plot every 5th plant step (0.1 s)
 MODES = ("variable", "constant")
 RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
+RESIZE_BUTTONS = ("Shrink", "Grow")
 SPEED_RANGE = (0.25, 4.0, 0.25)  # playback speed: low, high, step
 U_THRESHOLD_RANGE = (5.0, 29.0, 0.5)
+RAYS_HINT = (
+    "some: every 8th ray, and a dot where a ray hits; all: every ray; hits: the rays that hit; "
+    "off: none"
+)
+EDIT_HINT = (
+    "off: obstacles cannot be dragged; move: drag an obstacle by its arrows or square; "
+    "turn: turn it by its ring"
+)
+CAMERA_HINT = (
+    "Top view: the whole field from above (for editing); Chase: follow the truck, keeping "
+    "your own orbit and zoom; Free: the camera stays where you leave it. For this tab only."
+)
+TIMELINE_HINT = (
+    "Every recorded replanning cycle of this run (the newest 240): move left to see the truck, "
+    "scan, sub-regions, candidates, plots and readout at that cycle; the right end is live. "
+    "Marks: C collision, L lift-off, F fallback."
+)
+MARK_LETTERS = {"collision": "C", "lift_off": "L", "fallback": "F"}
+MARKS_LISTED = 12
+PLAY_HINT = "**Press Play** to start the run (or **Step** for one replanning cycle)."
 
 
 @dataclass(frozen=True)
@@ -86,25 +114,74 @@ class Panel:
         self._showing = False
         gui = server.gui
         with gui.add_folder("Run"):
+            self.hint = gui.add_markdown(PLAY_HINT)
             buttons = gui.add_button_group("", RUN_BUTTONS)
             buttons.on_click(self._on(lambda n, e: self._run_button(e.target.value, n)))
             self.mode = gui.add_dropdown("Mode", MODES, initial_value=runner.sim.mode)
             self._checked(
                 self.mode,
                 lambda v: one_of("Mode", v, MODES),
-                lambda n, v: runner.reset(v, on_error=_as_error(n)),
+                lambda n, v: None if self._showing else runner.reset(v, on_error=_as_error(n)),
             )
-            self.follow = gui.add_checkbox("Follow truck", True)
+            keep = gui.add_button(
+                "Keep as baseline",
+                hint="Keep this run: later runs draw its path as a ghost, its speed in the speed "
+                "plot, and the readout compares the times to goal",
+            )
+            keep.on_click(self._on(lambda n, _e: actions["baseline"](n)))
+            run = gui.add_button(
+                "Download run (.zip)",
+                hint="This run's trace.csv, summary.json and figures.png, as agv simulate writes",
+            )
+            run.on_click(self._on(lambda n, e: actions["download_run"](e.client, n)))
             self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0)
             self._checked(
                 self.speed,
                 lambda v: in_range("Playback speed", v, *SPEED_RANGE[:2]),
                 lambda _n, v: runner.set_speed(v),
             )
+        with gui.add_folder("Timeline"):
+            self.timeline = gui.add_slider(
+                "Replanning cycle", 0, 1, 1, 0, disabled=True, hint=TIMELINE_HINT
+            )
+            self._timeline_n = 0
+            self._checked(
+                self.timeline,
+                lambda v: _whole(in_range("Timeline", v, 0, self._timeline_n)),
+                lambda _n, v: self._scrub(v),
+            )
+            self.timeline_note = gui.add_markdown("**live**")
+            self.pause_on_events = gui.add_checkbox(
+                "Pause on events",
+                True,
+                hint="Pause the run at a collision, a lift-off or a fallback",
+            )
+        with gui.add_folder("View"):
+            camera = gui.add_button_group("Camera", CAMERA_MODES, hint=CAMERA_HINT)
+            camera.on_click(
+                self._on(
+                    lambda _n, e: actions["camera"](
+                        e.client, one_of("Camera", e.target.value, CAMERA_MODES)
+                    )
+                )
+            )
+            self.camera = camera
+            self.rays = gui.add_dropdown(
+                "LIDAR rays", RAY_CHOICES, initial_value="some", hint=RAYS_HINT
+            )
+            self._checked(
+                self.rays,
+                lambda v: one_of("LIDAR rays", v, RAY_CHOICES),
+                lambda _n, v: actions["rays"](v),
+            )
+        with gui.add_folder("Legend", expand_by_default=False):
+            self.legend = gui.add_html(legend_html())
         with gui.add_folder("Readout"):
             self.readout = gui.add_markdown("starting...")
         with gui.add_folder("Cost and speed threshold"):
-            self.U_threshold = gui.add_slider("U_threshold [m/s]", *U_THRESHOLD_RANGE, 5.0)
+            self.U_threshold = gui.add_slider(
+                "U_threshold [m/s]", *U_THRESHOLD_RANGE, 5.0, hint=U_THRESHOLD_HINT
+            )
             self.U_threshold.value = _snapped(
                 runner.sim.planner.settings.U_threshold, self.U_threshold
             )
@@ -118,7 +195,12 @@ class Panel:
             for w in WEIGHT_SLIDERS:
                 value = getattr(runner.sim.planner.settings.weights, w.name)
                 handle = gui.add_slider(
-                    f"log10 {w.label}", w.low, w.high, 0.1, _clamped_log(value, w)
+                    f"log10 {w.label}",
+                    w.low,
+                    w.high,
+                    0.1,
+                    _clamped_log(value, w),
+                    hint=weight_hint(w.name),
                 )
                 self._checked(
                     handle,
@@ -128,6 +210,16 @@ class Panel:
                 self.weights[w.name] = handle
         with gui.add_folder("Field"):
             self._choosing, self.current, self._scenario_lock = False, current, threading.RLock()
+            self.edited: str | None = None  # the "NAME (edited)" label shown after an edit
+            self._labels = scenarios
+            self.edit = gui.add_dropdown(
+                "Edit field", EDIT_MODES, initial_value="off", hint=EDIT_HINT
+            )
+            self._checked(
+                self.edit,
+                lambda v: one_of("Edit field", v, EDIT_MODES),
+                lambda _n, v: actions["edit"](v),
+            )
             self.scenario = gui.add_dropdown("Scenario", scenarios, initial_value=current)
             self.scenario.on_update(self._on(lambda n, _e: self._chosen(actions["choose"], n)))
             upload = gui.add_upload_button("Upload scenario (.toml)", mime_type="*/*")
@@ -139,18 +231,47 @@ class Panel:
             self.upload = upload
             download = gui.add_button("Download field (.toml)")
             download.on_click(self._on(lambda _n, e: actions["download"](e.client)))
+            undo = gui.add_button(
+                "Undo last edit",
+                hint="Take back the last move, turn, addition "
+                "or deletion (the newest 20, since the field was loaded)",
+            )
+            undo.on_click(self._on(lambda n, _e: actions["undo"](n)))
             add = gui.add_button("Add obstacle")
             add.on_click(self._on(lambda n, _e: actions["add"](n)))
             self.selected = gui.add_markdown("Selected obstacle: none (click one)")
+            resize = gui.add_button_group("Resize selected", RESIZE_BUTTONS)
+            resize.on_click(
+                self._on(
+                    lambda n, e: actions["resize"](
+                        one_of("Resize selected", e.target.value, RESIZE_BUTTONS), n
+                    )
+                )
+            )
             delete = gui.add_button("Delete selected obstacle")
             delete.on_click(self._on(lambda n, _e: actions["delete"](n)))
+        with gui.add_folder("Why this plan", expand_by_default=False):
+            self.candidates = gui.add_markdown("no replan yet")
+            self._candidates_of: tuple[int, bool] | None = None
         with gui.add_folder("Plots"):
-            self.plot_speed = _plot(gui, "Speed", [("U [m/s]", "red")])
-            self.plot_steer = _plot(gui, "Steering angle", [("delta_f [deg]", "blue")])
+            self.plot_speed = _plot(
+                gui,
+                "Speed",
+                [
+                    ("U [m/s]", "red"),
+                    ("baseline U [m/s]", _css(style.GHOST)),
+                    ("planned U [m/s]", _css(style.TRAJECTORY_STYLE["chosen"][0])),
+                ],
+                "U [m/s]",
+            )
+            self.plot_steer = _plot(
+                gui, "Steering angle", [("delta_f [deg]", "blue")], "delta_f [deg]"
+            )
             self.plot_loads = _plot(
                 gui,
                 "Rear tire loads",
                 [("F_zrl [N]", "green"), ("F_zrr [N]", "orange"), ("1000 N", "black")],
+                "F_z [N]",
             )
         self._plotted = (-1.0, -1)
 
@@ -201,18 +322,45 @@ class Panel:
             try:
                 choose(self.scenario.value, notify)
             except Exception:
-                self.offer_scenarios(tuple(self.scenario.options), self.current)
+                edited = self.edited
+                self.offer_scenarios(self._labels, self.current)
+                if edited is not None:
+                    self.show_edited()
                 raise
 
     def offer_scenarios(self, labels: tuple[str, ...], current: str) -> None:
         """Show ``labels`` in the Scenario dropdown with ``current`` picked (picking nothing)."""
         with self._scenario_lock:  # setting the value calls _chosen on this thread
-            self._choosing, self.current = True, current
+            self._choosing, self.current, self.edited, self._labels = True, current, None, labels
             try:
                 self.scenario.options = labels
                 self.scenario.value = current
             finally:
                 self._choosing = False
+
+    def show_edited(self) -> None:
+        """Show "NAME (edited)" in the Scenario dropdown, so that picking NAME reloads it."""
+        with self._scenario_lock:
+            if self.edited is not None:
+                return
+            edited = f"{self.current} (edited)"
+            while edited in self._labels:
+                edited += "*"
+            self._choosing = True
+            try:
+                self.scenario.options = (*self._labels, edited)
+                self.scenario.value = edited
+                self.edited = edited
+            finally:
+                self._choosing = False
+
+    def show_mode(self, mode: str) -> None:
+        """Show a loaded scenario's own mode in the Mode dropdown (posting nothing)."""
+        self._showing = True
+        try:
+            self.mode.value = mode
+        finally:
+            self._showing = False
 
     def planner_settings(self, base: PlannerSettings) -> PlannerSettings:
         """The settings the sliders show, on top of ``base``.
@@ -248,16 +396,78 @@ class Panel:
         finally:
             self._showing = False
 
+    # -- timeline ---------------------------------------------------------------------------
+    def _scrub(self, value: int) -> None:
+        """The Timeline slider was moved: show that record (the end: live)."""
+        if self._showing:
+            return
+        n = len(self.runner.records())
+        try:
+            self.runner.show_record(None if value >= n else value)
+        except ValueError:
+            raise RefusedError(
+                "Timeline", "the run has started over; move the slider again"
+            ) from None
+
+    def _show_timeline(self, view: View) -> None:
+        records = self.runner.records()
+        n = len(records)
+        live = self.runner.replaying is None
+        if n != self._timeline_n:
+            self._showing = True
+            try:
+                growing = n > self._timeline_n
+                self._timeline_n = n
+                if growing:
+                    self.timeline.max = max(n, 1)
+                if live or not growing:
+                    self.timeline.value = n
+                if not growing:
+                    self.timeline.max = max(n, 1)
+                self.timeline.disabled = n == 0
+                self.timeline._marks = timeline_marks(records)
+            finally:
+                self._showing = False
+        note = (
+            "**live**"
+            if not view.replay
+            else (
+                f"**replaying** cycle {view.cycle} at t = {view.t:.1f} s: Play, Step or the "
+                "slider's right end go back to live"
+            )
+        )
+        events = [describe(r) for r in records if r.events][-MARKS_LISTED:]
+        if events:
+            note += "  \nEvents: " + "; ".join(events)
+        if self.timeline_note.content != note:
+            self.timeline_note.content = note
+
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
         self.readout.content = readout(view)
+        if view.frame is not None and (view.cycle, view.replay) != self._candidates_of:
+            self._candidates_of = (view.cycle, view.replay)
+            self.candidates.content = candidates_table(view)
+        self._show_timeline(view)
+        at_start = view.t == 0.0 and view.cycle == 0 and not view.playing
+        if self.hint.visible != at_start:
+            self.hint.visible = at_start
         key = (round(view.t * PLOT_HZ), view.cycle)
         if key == self._plotted or not view.history:
             return
         self._plotted = key
         h = [s for s in view.history if s.t >= view.t - PLOT_WINDOW_S][::PLOT_EVERY]
         t = np.array([s.t for s in h])
-        self.plot_speed.data = (t, np.array([s.u for s in h]))
+        u = np.array([s.u for s in h])
+        planned_t, planned_u = planned_speed(view)
+        ahead = planned_t > (t[-1] if len(t) else -np.inf)
+        t_all = np.concatenate([t, planned_t[ahead]])
+        self.plot_speed.data = (
+            t_all,
+            np.concatenate([u, np.full(int(ahead.sum()), np.nan)]),
+            baseline_speed(view.baseline, t_all),
+            _on_span(t_all, planned_t, planned_u),
+        )
         self.plot_steer.data = (t, np.degrees([s.delta for s in h]))
         self.plot_loads.data = (
             t,
@@ -267,13 +477,77 @@ class Panel:
         )
 
 
+def planned_speed(view: View) -> tuple[np.ndarray, np.ndarray]:
+    """The chosen plan's speed profile against time (empty without a plan)."""
+    if view.frame is None or len(view.frame.plan.trajectory.t) < 2:
+        return np.zeros(0), np.zeros(0)
+    traj = view.frame.plan.trajectory
+    t = view.frame.t_start + np.asarray(traj.t, dtype=float)
+    return t[:: max(1, len(t) // 40)], np.asarray(traj.U, dtype=float)[:: max(1, len(t) // 40)]
+
+
+def _on_span(t: np.ndarray, span_t: np.ndarray, span_v: np.ndarray) -> np.ndarray:
+    if len(span_t) < 2:
+        return np.full(len(t), np.nan)
+    v = np.interp(t, span_t, span_v)
+    v[(t < span_t[0]) | (t > span_t[-1])] = np.nan
+    return v
+
+
+def candidates_table(view: View) -> str:
+    """Every candidate of the shown replan: why the chosen one was chosen (lowest cost J of
+    the successful ones, Eq. 26-31)."""
+    plan = view.frame.plan
+    rows = [
+        "| | sequence | status | cost J | iterations | solve |",
+        "|---|---|---|---|---|---|",
+    ]
+    for i, c in enumerate(plan.candidates):
+        mark = "**chosen**" if i == plan.chosen else ("ok" if c.success else "failed")
+        cost = f"{c.cost:.4g}" if np.isfinite(c.cost) else "-"
+        rows.append(
+            f"| {mark} | {'-'.join(map(str, c.sequence))} | {c.status} | {cost} | "
+            f"{c.iterations} | {c.solve_time_s * 1e3:.0f} ms |"
+        )
+    head = f"Replan at t = {view.frame.t_start:.1f} s: " + (
+        f"fallback ({plan.reason})" if plan.is_fallback else "the successful candidate of lowest J"
+    )
+    return head + "\n\n" + "\n".join(rows)
+
+
+def baseline_speed(baseline, t: np.ndarray) -> np.ndarray:
+    """The baseline run's speed at times ``t`` (NaN where it has none: no line there)."""
+    if baseline is None or len(baseline.t) < 2:
+        return np.full(len(t), np.nan)
+    bt, bu = np.array(baseline.t), np.array(baseline.u)
+    u = np.interp(t, bt, bu)
+    u[(t < bt[0]) | (t > bt[-1])] = np.nan
+    return u
+
+
+def _css(colour: tuple[int, int, int]) -> str:
+    return "rgb({}, {}, {})".format(*colour)
+
+
+def _whole(value: float) -> int:
+    if value != int(value):
+        raise RefusedError("Value refused", f"Timeline: {value!r} is not a whole cycle")
+    return int(value)
+
+
+def timeline_marks(records) -> tuple[GuiSliderMark, ...]:
+    """Marks under the Timeline at the newest MARKS_LISTED cycles with events."""
+    marked = [(k, r) for k, r in enumerate(records) if r.events][-MARKS_LISTED:]
+    return tuple(GuiSliderMark(float(k), MARK_LETTERS[r.events[-1]]) for k, r in marked)
+
+
 def _as_error(notify: Notify) -> Callable[[str], None]:
     """An ``on_error`` for the runner that notifies as ``notify`` does."""
     return lambda message: notify("That did not work", message, "red")
 
 
-def _plot(gui, title: str, series: list[tuple[str, str]]):
-    """A live uPlot against time with one line per (label, colour)."""
+def _plot(gui, title: str, series: list[tuple[str, str]], y_label: str):
+    """A live uPlot against time with one line per (label, colour); axes labelled."""
     return gui.add_uplot(
         tuple(np.zeros(1) for _ in range(len(series) + 1)),
         (
@@ -282,6 +556,7 @@ def _plot(gui, title: str, series: list[tuple[str, str]]):
         ),
         title=title,
         scales={"x": viser.uplot.Scale(time=False, auto=True)},
+        axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(label=y_label)),
         aspect=2.0,
     )
 
@@ -320,8 +595,21 @@ def readout(view: View) -> str:
             f"candidates; {status}"
         )
     lines.append(BUDGET_NOTES[view.settings.budget])
+    if view.baseline is not None:
+        lines.append(baseline_line(view))
     state = "playing" if view.playing else "paused"
     if view.lagging:
         state += " - **solving slower than real time**"
     lines.append(f"**outcome** {view.outcome} ({state})")
     return "  \n".join(lines)
+
+
+def baseline_line(view: View) -> str:
+    """The readout's comparison with the baseline run."""
+    b = view.baseline
+    kept = f"reached the goal at {b.time_to_goal:.1f} s" if b.time_to_goal else b.outcome
+    line = f"**baseline** ({b.scenario}, {b.mode}): {kept}"
+    if view.time_to_goal is not None and b.time_to_goal:
+        diff = view.time_to_goal - b.time_to_goal
+        line += f"; this run {view.time_to_goal:.1f} s ({diff:+.1f} s)"
+    return line

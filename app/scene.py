@@ -9,7 +9,6 @@ goes to the tab that dropped it.
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import viser
@@ -17,28 +16,17 @@ import viser.transforms as vtf
 
 from agv_core.sim.scenario import Obstacle, Scenario
 from app import geometry as geo
+from app import style
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import View
+from app.style import REGION_STYLE, TRAJECTORY_STYLE
+from app.truck import Truck
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
-REGION_STYLE = {  # colour, opacity
-    "chosen": ((255, 200, 40), 0.55),
-    "triangle": ((80, 140, 255), 0.30),
-    "opening": ((60, 200, 110), 0.30),
-    "infeasible": ((190, 190, 190), 0.15),
-}
-TRAJECTORY_STYLE = {  # colour, width in pixels
-    "chosen": ((255, 120, 0), 4.0),
-    "other": ((40, 110, 255), 2.0),
-    "failed": ((150, 150, 150), 1.0),
-}
+EDIT_MODES = ("off", "move", "turn")  # the gizmos: hidden, x/y arrows and square, yaw ring
+GIZMO_SCALE = 10.0
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
 ObstacleClicked = Callable[[Obstacle, Notify], None]
-
-
-def truck_glb() -> bytes:
-    return (ASSETS / "truck.glb").read_bytes()
 
 
 class Scene:
@@ -54,8 +42,18 @@ class Scene:
         self.server = server
         self.on_moved, self.on_clicked, self.notifier = on_moved, on_clicked, notifier
         scene = server.scene
-        self.truck = scene.add_glb("/truck", truck_glb())
+        self.truck = Truck(server)
         self.rays = self._lines("/lidar/rays", (200, 200, 200), 1.0)
+        self.hits = scene.add_point_cloud(
+            "/lidar/hits",
+            np.zeros((1, 3), dtype=np.float32),
+            style.RAY_HIT,
+            point_size=0.8,
+            point_shape="circle",
+            precision="float32",
+        )
+        self.ray_choice = "some"  # one of geometry.RAY_CHOICES
+        self.edit_mode = "off"  # one of EDIT_MODES
         self.regions = {
             key: scene.add_mesh_simple(
                 f"/regions/{key}",
@@ -69,18 +67,22 @@ class Scene:
             )
             for key, (colour, opacity) in REGION_STYLE.items()
         }
-        self.outlines = self._lines("/regions/outlines", (60, 60, 90), 1.0)
+        self.outlines = self._lines("/regions/outlines", style.OUTLINE, 1.0)
         self.candidates = {
             key: self._lines(f"/trajectories/{key}", colour, width)
             for key, (colour, width) in TRAJECTORY_STYLE.items()
         }
-        self.path = self._lines("/path", (20, 20, 20), 2.0)
-        self.obstacles: list[tuple[viser.TransformControlsHandle, viser.MeshHandle]] = []
+        self.path = self._lines("/path", style.PATH, 2.0)
+        self.ghost = self._lines("/baseline/path", style.GHOST, 2.5)
+        self._ghost_of = None  # the baseline drawn
+        self.obstacles: list[
+            tuple[viser.TransformControlsHandle | viser.FrameHandle, viser.MeshHandle]
+        ] = []
         self.origins: list[tuple[float, float]] = []
         self.drawn: tuple[Obstacle, ...] = ()
         self.ground = None
         self.goal = None
-        self._drawn_cycle = -1
+        self._drawn_cycle: tuple[int, bool] | None = None
         self._path_t = -1.0
         self._field_key: tuple | None = None
 
@@ -92,7 +94,7 @@ class Scene:
     # -- field --------------------------------------------------------------------------------
     def show_field(self, scenario: Scenario) -> None:
         """(Re)draw ground, goal and obstacles when the field differs from what is drawn."""
-        key = (scenario.name, scenario.goal, scenario.obstacles)
+        key = (scenario.name, scenario.goal, scenario.obstacles, self.edit_mode)
         if key == self._field_key:
             return
         self._field_key = key
@@ -118,14 +120,14 @@ class Scene:
             self.goal = scene.add_line_segments(
                 "/goal/arrow",
                 geo.goal_arrow(g.x, g.y, g.phi_g),
-                (220, 0, 160),
+                style.GOAL,
                 thickness=5.0,
                 thickness_units="screen",
             )
             scene.add_icosphere(
                 "/goal/marker",
                 radius=g.tolerance,
-                color=(220, 0, 160),
+                color=style.GOAL,
                 position=(g.x, g.y, 0.0),
                 opacity=0.35,
             )
@@ -137,26 +139,35 @@ class Scene:
 
     def _add_obstacle(self, i: int, obstacle: Obstacle, polygon) -> None:
         c = polygon.centroid
-        gizmo = self.server.scene.add_transform_controls(
-            f"/obstacles/o{i}",
-            scale=6.0,
-            active_axes=(True, True, False),
-            depth_test=False,
-            position=(c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5),
-        )
+        at = (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5)
+        mode = self.edit_mode
+        if mode == "off":  # no gizmo: a plain frame holds the prism
+            gizmo = self.server.scene.add_frame(f"/obstacles/o{i}", show_axes=False, position=at)
+        else:
+            gizmo = self.server.scene.add_transform_controls(
+                f"/obstacles/o{i}",
+                scale=GIZMO_SCALE,
+                active_axes=(True, True, False),
+                disable_rotations=mode != "turn",
+                disable_axes=mode == "turn",
+                disable_sliders=mode == "turn",
+                depth_test=False,
+                position=at,
+            )
         vertices, faces = geo.prism(polygon, (c.x, c.y))
         vertices[:, 2] -= geo.OBSTACLE_HEIGHT + 0.5
         prism = self.server.scene.add_mesh_simple(
-            f"/obstacles/o{i}/prism", vertices, faces, color=(110, 110, 120)
+            f"/obstacles/o{i}/prism", vertices, faces, color=style.OBSTACLE
         )
         self.origins.append((c.x, c.y))
-        drawn = (gizmo, obstacle, (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5))
+        drawn = (gizmo, obstacle, at)
 
         def dropped(_notify: Notify, event) -> None:
             if getattr(event, "phase", "end") == "end":
                 self._drop(*drawn)
 
-        gizmo.on_update(guarded(self.notifier, dropped))
+        if mode != "off":
+            gizmo.on_update(guarded(self.notifier, dropped))
         prism.on_click(guarded(self.notifier, lambda notify, _e: self.on_clicked(obstacle, notify)))
         self.obstacles.append((gizmo, prism))
 
@@ -180,18 +191,28 @@ class Scene:
             gizmo.position, gizmo.wxyz = origin, (1.0, 0.0, 0.0, 0.0)
             raise
 
+    def set_rays(self, choice: str) -> None:
+        """Draw the rays ``choice`` (one of geometry.RAY_CHOICES) shows, from the next update."""
+        self.ray_choice = choice
+        self._drawn_cycle = None
+
+    def set_edit(self, mode: str) -> None:
+        """Show the gizmos for ``mode`` (one of EDIT_MODES), from the next update."""
+        self.edit_mode = mode
+
     # -- live ---------------------------------------------------------------------------------
     def update(self, view: View) -> None:
-        X, Y, z, roll, pitch, yaw = view.pose
-        wxyz = vtf.SO3.from_rpy_radians(roll, pitch, yaw).wxyz
         with self.server.atomic():
-            self.truck.position = (X, Y, z)
-            self.truck.wxyz = wxyz
+            self.truck.show(view.state, view.pose, view.t)
             if len(view.path) > 1 and abs(view.t - self._path_t) >= PATH_PERIOD_S:
                 self._path_t = view.t
                 self.path.points = geo.path_segments(np.array(view.path), 0.15)
-        if view.frame is not None and view.cycle != self._drawn_cycle:
-            self._drawn_cycle = view.cycle
+        if view.baseline is not self._ghost_of:
+            self._ghost_of = view.baseline
+            path = view.baseline.path if view.baseline is not None else ()
+            self.ghost.points = geo.path_segments(np.array(path, dtype=float).reshape(-1, 2), 0.12)
+        if view.frame is not None and (view.cycle, view.replay) != self._drawn_cycle:
+            self._drawn_cycle = (view.cycle, view.replay)
             self._show_frame(view)
 
     def _show_frame(self, view: View) -> None:
@@ -199,7 +220,8 @@ class Scene:
         plan = frame.plan
         chosen = plan.best.sequence if plan.best is not None else None
         meshes = geo.region_meshes(frame.region, chosen)
-        rays, colours = geo.ray_segments(frame.scan)
+        rays, colours = geo.ray_segments(frame.scan, self.ray_choice)
+        hits = geo.hit_points(frame.scan, self.ray_choice)
         others = [
             c.trajectory
             for i, c in enumerate(plan.candidates)
@@ -211,10 +233,17 @@ class Scene:
         with self.server.atomic():
             self.rays.points = rays
             self.rays.colors = colours
+            self.hits.points = hits
+            self.hits.colors = np.broadcast_to(np.array(style.RAY_HIT, np.uint8), hits.shape)
             for key, (vertices, faces) in meshes.items():
                 self.regions[key].vertices = vertices
                 self.regions[key].faces = faces
             self.outlines.points = geo.outline_segments(frame.region)
-            self.candidates["chosen"].points = geo.trajectory_segments([plan.trajectory], 0.4)
+            chosen_segments = geo.trajectory_segments([plan.trajectory], 0.4)
+            self.candidates["chosen"].points = chosen_segments
+            if len(plan.trajectory.x) > 1:  # coloured by its planned speed (Legend: scale)
+                self.candidates["chosen"].colors = geo.speed_segment_colours(plan.trajectory)
+            else:
+                self.candidates["chosen"].colors = np.zeros(chosen_segments.shape, np.uint8)
             self.candidates["other"].points = geo.trajectory_segments(others, 0.35)
             self.candidates["failed"].points = geo.trajectory_segments(failed, 0.3)

@@ -20,8 +20,11 @@ from pathlib import Path
 import viser
 from shapely import affinity
 
+from agv_core.planning.settings import PlannerSettings
 from agv_core.sim.scenario import Obstacle, Scenario, ScenarioError, dumps, load, parse
 from app import geometry as geo
+from app.archive import RunCopy, run_archive
+from app.camera import Cameras, Pose
 from app.catalogue import SCENARIOS, Catalogue
 from app.exposure import (
     MAX_UPLOAD_BYTES,
@@ -35,27 +38,55 @@ from app.exposure import (
     refuse_share_requests,
     start_viser,
 )
-from app.panel import Panel
+from app.page import LOADING
+from app.panel import WEIGHT_SLIDERS, Panel
 from app.refusal import Notify, RefusedError
-from app.runner import Runner
+from app.runner import Runner, View
 from app.scene import Scene
+from app.timeline import describe
 
 DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"
 UPDATE_HZ = 20.0
+ADD_SPOTS = ((60.0, 15.0), (60.0, -15.0), (60.0, 0.0), (90.0, 15.0), (90.0, -15.0), (40.0, 15.0))
+ADD_CLEARANCE = 3.0  # [m] an added obstacle keeps this far from the others
+RESIZE_FACTOR = 1.25  # Grow multiplies an obstacle's size by this, Shrink divides
+UNDO_KEPT = 20  # field edits that Undo can take back
 ERRORS_KEPT = 200  # the newest error messages kept in PlannerApp.errors
 ORIGINS_LOGGED = 32  # distinct refused origins printed on the console
 
 
 def moved(obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> Obstacle:
-    """The obstacle turned by ``yaw`` about its centroid, then shifted."""
+    """The obstacle turned by ``yaw`` about its centroid, then shifted; coordinates to 1 mm
+    (so a downloaded field reads 392.0, not 391.99999999999994)."""
     if obstacle.center is not None:
         return Obstacle(
-            center=(obstacle.center[0] + shift[0], obstacle.center[1] + shift[1]),
+            center=(_mm(obstacle.center[0] + shift[0]), _mm(obstacle.center[1] + shift[1])),
             radius=obstacle.radius,
         )
     polygon = affinity.rotate(obstacle.polygon(), yaw, origin="centroid", use_radians=True)
     polygon = affinity.translate(polygon, *shift)
-    return Obstacle(vertices=tuple((float(x), float(y)) for x, y in polygon.exterior.coords[:-1]))
+    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
+
+
+def resized(obstacle: Obstacle, factor: float) -> Obstacle:
+    """The obstacle scaled by ``factor`` about its centroid (a circle: its radius)."""
+    if obstacle.center is not None:
+        return Obstacle(center=obstacle.center, radius=_mm(obstacle.radius * factor))
+    polygon = affinity.scale(obstacle.polygon(), factor, factor, origin="centroid")
+    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
+
+
+def _mm(value: float) -> float:
+    return round(float(value), 3) + 0.0  # + 0.0: no -0.0
+
+
+def with_settings(scenario: Scenario, settings: PlannerSettings) -> Scenario:
+    """``scenario`` whose ``[planner]`` holds what the panel sets: every weight a slider
+    shows, U_threshold and the mode (and the budget), so that it loads back to ``settings``."""
+    weights = {w.name: getattr(settings.weights, w.name) for w in WEIGHT_SLIDERS}
+    return scenario.with_planner(
+        **weights, U_threshold=settings.U_threshold, mode=settings.mode, budget=settings.budget
+    )
 
 
 def moved_in(field: Scenario, obstacle: Obstacle, shift: tuple[float, float], yaw: float):
@@ -82,22 +113,6 @@ def moved_in(field: Scenario, obstacle: Obstacle, shift: tuple[float, float], ya
     obstacles = list(field.obstacles)
     obstacles[obstacles.index(obstacle)] = moved(obstacle, shift, yaw)
     return replace(field, obstacles=tuple(obstacles))
-
-
-def chase_camera(
-    client: viser.ClientHandle,
-    x: float,
-    y: float,
-    psi: float,
-    behind: float = 35.0,
-    height: float = 28.0,
-    ahead: float = 45.0,
-) -> None:
-    """Put a tab's camera behind and above (x, y), looking ahead along heading psi."""
-    c, s = math.cos(psi), math.sin(psi)
-    client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = (x - behind * c, y - behind * s, height)
-    client.camera.look_at = (x + ahead * c, y + ahead * s, 0.0)
 
 
 class PlannerApp:
@@ -127,11 +142,17 @@ class PlannerApp:
         except Exception:  # an unguarded server must not stay up
             self.server.stop()
             raise
+        self.ready = threading.Event()  # set once the first scene has been drawn
+        self._loading = self.server.gui.add_markdown(f"**{LOADING}**")
         self.catalogue = Catalogue()
         label = self.catalogue.label_of(scenario) or self.catalogue.add_given(scenario)
         scenario = self._budgeted(scenario)
         self.runner = Runner(scenario, mode, on_error=self._report)
         self.selected: Obstacle | None = None
+        self.cameras = Cameras()
+        self._undo: deque[Scenario] = deque(maxlen=UNDO_KEPT)  # fields before the last edits
+        self._undo_lock = threading.Lock()
+        self._event_run, self._announced = 0, -1  # the run and its last event paused for
         self.updates = 0
         self.scene = Scene(self.server, self._moved, self._clicked, self._notifier)
         self.panel = Panel(
@@ -141,8 +162,15 @@ class PlannerApp:
                 "choose": self.choose,
                 "upload": self.upload,
                 "download": self.download,
+                "download_run": self.download_run,
+                "baseline": self.keep_baseline,
+                "undo": self.undo,
+                "resize": self.resize_selected,
                 "add": self.add_obstacle,
                 "delete": self.delete_obstacle,
+                "rays": self.scene.set_rays,
+                "camera": self.set_camera,
+                "edit": self.scene.set_edit,
             },
             self._notifier,
             self.catalogue.labels(),
@@ -195,15 +223,41 @@ class PlannerApp:
         self.scene.show_field(view.scenario)
         self.scene.update(view)
         self.panel.update(view)
-        if self.panel.follow.value and view.playing:
-            s = view.state
-            for client in self.server.get_clients().values():
-                chase_camera(client, s.front_x, s.front_y, s.psi)
+        if not self.ready.is_set():
+            self._loading.remove()
+            self.ready.set()
+        self.cameras.follow(self.server.get_clients(), truck_pose(view))
+        if not view.replay:
+            self._pause_on_events(view)
         self.updates += 1
 
+    def _pause_on_events(self, view: View) -> None:
+        """Pause (when Pause on events is on) once the display reaches a cycle with an event."""
+        run = id(self.runner.sim)
+        if run != self._event_run:
+            self._event_run, self._announced = run, -1
+        for r in self.runner.records():
+            if r.index <= self._announced or not r.events:
+                continue
+            if r.t > view.t:
+                break
+            self._announced = r.index
+            if view.playing and self.panel.pause_on_events.value:
+                self.runner.pause()
+                self._notifier(None)(
+                    "Paused",
+                    f"{describe(r)} (cycle {r.index}, marked on the Timeline); Play goes on",
+                    "yellow",
+                )
+                break
+
     def _camera(self, client: viser.ClientHandle) -> None:
-        s = self.runner.view().state
-        chase_camera(client, s.front_x, s.front_y, s.psi)
+        self.cameras.follow({client.client_id: client}, truck_pose(self.runner.view()))
+
+    def set_camera(self, client: viser.ClientHandle, mode: str) -> None:
+        """A tab's camera button: Top view, Chase or Free (for that tab only)."""
+        view = self.runner.view()
+        self.cameras.set_mode(client, mode, truck_pose(view), view.scenario)
 
     # -- notifications ------------------------------------------------------------------------
     def _notifier(self, client: viser.ClientHandle | None) -> Notify:
@@ -248,13 +302,28 @@ class PlannerApp:
             )
 
     # -- field edits --------------------------------------------------------------------------
-    def _edit(self, title: str, edit) -> None:
-        """Apply a field edit; the loader's objection to the edited field becomes a refusal."""
+    def _edit(self, title: str, edit, undoing: bool = False) -> None:
+        """Apply a field edit; the loader's objection to the edited field becomes a refusal.
+        The field before it is kept for Undo (the newest UNDO_KEPT)."""
         try:
-            self.runner.edit_field(edit)
+            before = self.runner.edit_field(edit)
         except ScenarioError as exc:
             where = f"{exc.where}: " if exc.where else ""
             raise RefusedError(title, f"{where}{exc.problem}") from None
+        if not undoing:
+            self._undo.append(before)
+        self.panel.show_edited()
+
+    def undo(self, _notify: Notify | None = None) -> None:
+        """Put the field back as it was before the last edit (refused if that is not allowed
+        now, e.g. the truck is where the obstacle was)."""
+        with self._undo_lock:
+            if not self._undo:
+                raise RefusedError("Undo refused", "no edit to undo since the field was loaded")
+            previous = self._undo[-1]
+            self.selected = None
+            self._edit("Undo refused", lambda _field: previous, undoing=True)
+            self._undo.pop()
 
     def _moved(self, obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> None:
         """A gizmo was dropped: ``obstacle`` (as drawn) is turned and shifted, if allowed."""
@@ -267,11 +336,43 @@ class PlannerApp:
             self.panel.selected.content = f"Selected obstacle: {field.obstacles.index(obstacle)}"
 
     def add_obstacle(self, _notify: Notify | None = None) -> None:
+        """A 10 m square ahead of the truck, in the first of ADD_SPOTS clear of every obstacle
+        (by ADD_CLEARANCE); refused when none is."""
         s = self.runner.view().state
-        x = s.front_x + 60.0 * math.cos(s.psi) + 15.0 * math.sin(s.psi)
-        y = s.front_y + 60.0 * math.sin(s.psi) - 15.0 * math.cos(s.psi)
-        square = Obstacle(vertices=((x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5)))
-        self._edit("Add refused", lambda f: replace(f, obstacles=(*f.obstacles, square)))
+        world = self.runner.scenario.world()
+        c, n = math.cos(s.psi), math.sin(s.psi)
+        for ahead, right in ADD_SPOTS:
+            x = s.front_x + ahead * c + right * n
+            y = s.front_y + ahead * n - right * c
+            square = Obstacle(
+                vertices=((x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5))
+            )
+            if not world.colliding(square.polygon().buffer(ADD_CLEARANCE)):
+                self._edit(
+                    "Add refused", lambda f, o=square: replace(f, obstacles=(*f.obstacles, o))
+                )
+                return
+        raise RefusedError("Add refused", "no free space ahead of the truck for a 10 m square")
+
+    def resize_selected(self, label: str, _notify: Notify | None = None) -> None:
+        """Grow or shrink the selected obstacle about its centroid by RESIZE_FACTOR."""
+        if self.selected is None:
+            raise RefusedError("Resize refused", "click an obstacle first, then resize it")
+        chosen = self.selected
+        factor = RESIZE_FACTOR if label == "Grow" else 1.0 / RESIZE_FACTOR
+        bigger = resized(chosen, factor)
+
+        def edit(field: Scenario) -> Scenario:
+            if chosen not in field.obstacles:
+                raise RefusedError(
+                    "Resize refused", "the selected obstacle has changed; click it again"
+                )
+            obstacles = list(field.obstacles)
+            obstacles[obstacles.index(chosen)] = bigger
+            return replace(field, obstacles=tuple(obstacles))
+
+        self._edit("Resize refused", edit)
+        self.selected = bigger
 
     def delete_obstacle(self, _notify: Notify | None = None) -> None:
         if self.selected is None:
@@ -292,8 +393,12 @@ class PlannerApp:
 
     # -- scenarios ----------------------------------------------------------------------------
     def choose(self, label: str, notify: Notify | None = None) -> None:
-        """Load the scenario offered as ``label``; RefusedError for anything not offered."""
-        if label == self.panel.current:
+        """Load the scenario offered as ``label``; RefusedError for anything not offered.
+
+        After an edit the dropdown shows "NAME (edited)": picking NAME again reloads it.
+        """
+        edited = self.panel.edited
+        if label == edited or (label == self.panel.current and edited is None):
             return
         self._load(self.catalogue.get(label), label, notify)
 
@@ -320,9 +425,28 @@ class PlannerApp:
         return True
 
     def download(self, client: viser.ClientHandle) -> None:
-        scenario = self.runner.scenario
+        """The field and the planner's current settings as a scenario file."""
+        scenario = with_settings(self.runner.scenario, self.runner.sim.planner.settings)
         stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario.name).strip("._") or "scenario"
-        client.send_file_download(f"{stem}.toml", dumps(scenario).encode("utf-8"))
+        client.send_file_download(
+            f"{stem}.toml", dumps(scenario).encode("utf-8"), save_immediately=True
+        )
+
+    def keep_baseline(self, notify: Notify) -> None:
+        b = self.runner.keep_baseline()
+        notify("Baseline kept", f"{b.scenario}, {b.mode}: {b.outcome}", "green")
+
+    def download_run(self, client: viser.ClientHandle, notify: Notify) -> None:
+        """The run so far as agv simulate writes it (trace.csv, summary.json, figures.png)."""
+        notify("Download run", "writing the run's files...", "blue")
+
+        def send(run: RunCopy) -> None:
+            stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", run.scenario.name).strip("._") or "run"
+            client.send_file_download(
+                f"{stem}-{run.mode}-run.zip", run_archive(run), save_immediately=True
+            )
+
+        self.runner.copy_run(send, lambda m: notify("Download run failed", m, "red"))
 
     def _budgeted(self, scenario: Scenario) -> Scenario:
         return scenario if self.budget is None else scenario.with_planner(budget=self.budget)
@@ -330,10 +454,20 @@ class PlannerApp:
     def _load(self, scenario: Scenario, label: str, notify: Notify | None) -> None:
         scenario = self._budgeted(scenario)
         self.selected = None
+        self._undo.clear()
         on_error = None if notify is None else lambda m: notify("Load failed", m, "red")
-        self.runner.load(scenario, on_error)
+        mode = dict(scenario.planner).get("mode")
+        self.runner.load(scenario, on_error, mode)
+        if mode is not None:
+            self.panel.show_mode(mode)
         self.panel.show_settings(scenario.planner_settings())
         self.panel.offer_scenarios(self.catalogue.labels(), label)
+
+
+def truck_pose(view: View) -> Pose:
+    """The pose the cameras follow: the truck as drawn (interpolated) at the view's time."""
+    X, Y, _z, _roll, _pitch, yaw = view.pose
+    return Pose(X, Y, yaw)
 
 
 def url(host: str, port: int) -> str:
@@ -367,6 +501,7 @@ def serve(
     scenario = load(scenario_path or DEFAULT_SCENARIO)
     app = PlannerApp(scenario, mode, host, port, budget, allow_origins, share)
     app.start()
+    app.ready.wait()
     kind = app.runner.sim.planner.settings.budget
     print(
         f"agv serve: {scenario.name} ({mode} speed, {kind} budget) at {url(host, app.port)}",

@@ -8,6 +8,7 @@ import pytest
 
 from agv_core.sim.scenario import load
 from app.panel import WEIGHT_SLIDERS
+from app.refusal import RefusedError
 from app.server import DEFAULT_SCENARIO, PlannerApp
 
 
@@ -101,26 +102,68 @@ def test_a_bad_upload_notifies_and_changes_nothing(app):
     assert not ok and app.runner.scenario is before
 
 
-def test_stepping_after_a_collision_does_not_crash(app):
-    # Away from the start: a field whose obstacle touches the truck at its start is refused.
+def test_an_obstacle_dropped_on_the_truck_is_refused_and_the_run_goes_on(app):
+    # Away from the start: there the scenario loader refuses it already.
     app.runner.play()
     wait_for(lambda: app.runner.view().state.front_y > 130.0, 60, "the truck to drive 30 m")
     app.runner.pause()
     paused: list = []  # the plant's state once the runner is idle (it runs ahead of the view)
     app.runner.post(lambda sim: paused.append(sim.plant.state))
     wait_for(lambda: paused, what="the runner to pause")
-    state = paused[0]
-    truck = (state.front_x, state.front_y)
-    gizmo = app.scene.obstacles[0][0]
-    x0, y0 = app.scene.origins[0]
-    x, y, z = gizmo.position
-    gizmo.position = (x + truck[0] - x0, y + truck[1] - y0 - 1.0, z)
-    app.scene.drop(0)
-    wait_for(lambda: app.runner.sim.outcome == "collision", what="the collision")
+    before = app.runner.scenario
+    for state in (paused[0], app.runner.view().state):  # simulated ahead, and as shown
+        gizmo = app.scene.obstacles[0][0]
+        x0, y0 = app.scene.origins[0]
+        x, y, z = gizmo.position
+        gizmo.position = (x + state.front_x - x0, y + state.front_y - y0 - 1.0, z)
+        with pytest.raises(RefusedError, match="on the truck"):
+            app.scene.drop(0)
+        assert app.runner.scenario is before
+        assert tuple(gizmo.position) == (x, y, z)  # put back
     for _ in range(3):
         app.runner.step()
-    time.sleep(0.3)
-    assert app.runner._thread.is_alive()
-    assert app.runner.view().outcome == "collision"
-    app.runner.reset()
-    wait_for(lambda: app.runner.sim.outcome == "running", what="reset to recover")
+    wait_for(lambda: app.runner.view().cycle >= 3, 60, "the run to go on")
+    assert app.runner.sim.outcome == "running" and app.runner._thread.is_alive()
+
+
+def test_undo_takes_back_the_last_edits_in_turn(app):
+    default = load(DEFAULT_SCENARIO)
+    app.add_obstacle()
+    added = app.runner.scenario.obstacles[-1].polygon()
+    assert len(app.runner.scenario.obstacles) == 4
+    assert not any(o.intersects(added.buffer(3.0)) for o in default.world().obstacles)
+    gizmo = app.scene.obstacles[0][0]
+    wait_for(lambda: len(app.scene.obstacles) == 4, what="the added obstacle drawn")
+    gizmo = app.scene.obstacles[0][0]
+    x, y, z = gizmo.position
+    gizmo.position = (x + 7.0, y, z)
+    app.scene.drop(0)
+    assert app.runner.scenario.obstacles[0] != default.obstacles[0]
+    app.undo()
+    assert app.runner.scenario.obstacles[0] == default.obstacles[0]
+    assert len(app.runner.scenario.obstacles) == 4
+    app.undo()
+    assert app.runner.scenario == default
+    with pytest.raises(RefusedError, match="no edit to undo"):
+        app.undo()
+    wait_for(lambda: len(app.runner.sim.world.obstacles) == 3, what="the planner's field")
+
+
+def test_a_selected_obstacle_grows_and_shrinks_about_its_centroid(app):
+    default = load(DEFAULT_SCENARIO)
+    with pytest.raises(RefusedError, match="click an obstacle first"):
+        app.resize_selected("Grow")
+    app._clicked(default.obstacles[0])
+    app.resize_selected("Grow")
+    grown = app.runner.scenario.world().obstacles[0]
+    before = default.world().obstacles[0]
+    assert grown.area == pytest.approx(before.area * 1.25**2)
+    assert (grown.centroid.x, grown.centroid.y) == pytest.approx(
+        (before.centroid.x, before.centroid.y)
+    )
+    app._clicked(default.obstacles[1])  # a circle: its radius
+    app.resize_selected("Shrink")
+    assert app.runner.scenario.obstacles[1].radius == pytest.approx(10.0 / 1.25, abs=1e-3)
+    app.undo()
+    app.undo()
+    assert app.runner.scenario == default

@@ -10,11 +10,12 @@ import math
 import os
 
 import pytest
+import viser
 from websockets.exceptions import ConnectionClosedError, InvalidStatus
 
 from agv_core.sim.scenario import load, parse
 from app.catalogue import SCENARIOS
-from app.server import DEFAULT_SCENARIO, ERRORS_KEPT, PlannerApp
+from app.server import DEFAULT_SCENARIO, ERRORS_KEPT, PlannerApp, with_settings
 from tests.app.test_app_inprocess import wait_for
 from tests.app.wire import Wire
 
@@ -41,6 +42,22 @@ def app(server):
     if server.runner.scenario != default:
         server.runner.load(default)
     wait_for(lambda: server.runner.sim.scenario == default, what="the default scenario")
+
+
+@pytest.fixture
+def editing(app):
+    """The Edit field mode "move": obstacles have gizmos."""
+    app.panel.edit.value = "move"
+    wait_for(
+        lambda: any(isinstance(g, viser.TransformControlsHandle) for g, _ in app.scene.obstacles),
+        what="the gizmos",
+    )
+    yield app
+    app.panel.edit.value = "off"
+    wait_for(
+        lambda: any(isinstance(g, viser.FrameHandle) for g, _ in app.scene.obstacles),
+        what="no gizmos",
+    )
 
 
 @pytest.fixture
@@ -294,6 +311,11 @@ def received_download(tab: Wire) -> bytes:
     return b"".join(parts[i] for i in range(start["part_count"]))
 
 
+def downloaded(app, field):
+    """What Download writes for ``field``: it and the planner's settings."""
+    return with_settings(field, app.runner.sim.planner.settings)
+
+
 @pytest.mark.parametrize(
     ("position", "wxyz", "problem"),
     [
@@ -306,7 +328,7 @@ def received_download(tab: Wire) -> bytes:
     ],
 )
 def test_a_drop_the_loader_would_refuse_is_refused_and_the_field_stays_loadable(
-    app, tabs, capfd, position, wxyz, problem
+    editing, app, tabs, capfd, position, wxyz, problem
 ):
     first, second = tabs
     before = app.runner.scenario
@@ -323,7 +345,7 @@ def test_a_drop_the_loader_would_refuse_is_refused_and_the_field_stays_loadable(
             and tuple(m["position"]) == drawn
         )
     )
-    assert parse(received_download(second).decode()) == before
+    assert parse(received_download(second).decode()) == downloaded(app, before)
     sim = app.runner.sim
     second.run_button("Reset")
     wait_for(lambda: app.runner.sim is not sim, what="the reset")
@@ -334,7 +356,7 @@ def test_a_drop_the_loader_would_refuse_is_refused_and_the_field_stays_loadable(
     assert "Traceback" not in err and "GEOS" not in err
 
 
-def test_a_drop_on_the_ground_moves_the_obstacle(app, tabs):
+def test_a_drop_on_the_ground_moves_the_obstacle(editing, app, tabs):
     first, _ = tabs
     x, y, z = (float(v) for v in app.scene.obstacles[0][0].position)
     before = app.runner.scenario.world().obstacles[0].centroid
@@ -343,7 +365,18 @@ def test_a_drop_on_the_ground_moves_the_obstacle(app, tabs):
         lambda: app.runner.sim.world.obstacles[0].centroid.x == pytest.approx(before.x + 6.0),
         what="the obstacle to move",
     )
-    assert parse(received_download(first).decode()) == app.runner.scenario
+    assert parse(received_download(first).decode()) == downloaded(app, app.runner.scenario)
+
+
+def test_a_drop_outside_the_edit_field_mode_changes_nothing(app, tabs):
+    first, _ = tabs
+    assert app.scene.edit_mode == "off"
+    before = app.runner.scenario
+    x, y, z = (float(v) for v in app.scene.obstacles[0][0].position)
+    first.drop_gizmo("/obstacles/o0", (x + 6.0, y, z))
+    first.click("Delete selected obstacle")  # a message the server answers, after the drop
+    first.notified("Delete refused")
+    assert app.runner.scenario == before
 
 
 # -- 7. errors --------------------------------------------------------------------------------

@@ -1,0 +1,138 @@
+"""The runner's recorded history of replanning cycles and the Timeline built on it, in-process."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.scenario import load
+from app.panel import baseline_line
+from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.timeline import MAX_RECORDS, STATES_EVERY, Baseline, Record, events_of
+from tests.app.test_app_inprocess import wait_for
+
+
+@pytest.fixture
+def app():
+    planner = PlannerApp(load(DEFAULT_SCENARIO), port=0)
+    planner.start()
+    yield planner
+    planner.stop()
+
+
+def steps(app, n: int) -> None:
+    for _ in range(n):
+        cycle = app.runner.view().cycle
+        app.runner.step()
+        wait_for(lambda c=cycle: app.runner.view().cycle > c, 60, "a replan")
+
+
+def test_every_cycle_is_recorded_and_can_be_shown_again(app):
+    steps(app, 3)
+    records = app.runner.records()
+    assert [r.index for r in records] == [0, 1, 2]
+    assert [r.t for r in records] == pytest.approx([0.0, 0.5, 1.0])
+    assert all(len(r.states) == 25 // STATES_EVERY for r in records)  # 0.5 s of 0.02 s steps
+    live = app.runner.view()
+    app.runner.show_record(1)
+    shown = app.runner.view()
+    assert shown.replay and not shown.playing
+    assert shown.t == pytest.approx(0.5) and shown.frame is records[1].frame
+    assert shown.pose[:2] == (records[1].states[0].X, records[1].states[0].Y)
+    first = records[1].states[0]
+    assert shown.path[0] == live.path[0] and shown.path[-1] == (first.front_x, first.front_y)
+    assert shown.history[-1] == first and shown.history[0] == records[0].states[0]
+    app.draw()  # the scene and the panel draw the recorded cycle
+    assert "replaying" in app.panel.timeline_note.content
+    assert app.scene._drawn_cycle == (1, True)
+    with pytest.raises(ValueError):
+        app.runner.show_record(3)
+    app.runner.show_record(None)
+    assert not app.runner.view().replay and app.runner.view().t == live.t
+
+
+def test_the_slider_shows_a_record_and_refuses_what_is_not_recorded(app):
+    steps(app, 2)
+    app.draw()
+    assert app.panel.timeline.max == 2 and app.panel.timeline.value == 2
+    app.panel.timeline.value = 0
+    wait_for(lambda: app.runner.replaying == 0, what="record 0")
+    app.panel.timeline.value = 2  # the right end: live
+    wait_for(lambda: app.runner.replaying is None, what="live")
+    app.panel.timeline.value = 7  # not offered: put back
+    assert app.panel.timeline.value == 2 and app.runner.replaying is None
+
+
+def test_the_history_is_bounded_and_starts_over_with_the_run(app):
+    assert app.runner._records.maxlen == MAX_RECORDS
+    steps(app, 2)
+    app.runner.reset()
+    wait_for(lambda: not app.runner.records(), what="the records to start over")
+    app.runner.step()
+    wait_for(lambda: len(app.runner.records()) == 1, 60, "the first record of the new run")
+
+
+def test_events_are_read_from_the_cycle():
+    sim = Simulation(load(DEFAULT_SCENARIO))
+    states = []
+    frame = sim.cycle(on_step=states.append)
+    assert events_of(frame, states) == ()
+    assert events_of(replace(frame, outcome="collision"), states) == ("collision",)
+    lifted = replace(states[3], F_z_min=(3000.0, 3000.0, 0.0, 2000.0))
+    assert events_of(frame, [*states[:3], lifted]) == ("lift_off",)
+    fallback = replace(frame, plan=replace(frame.plan, is_fallback=True))
+    assert "fallback" in events_of(fallback, states)
+
+
+def test_a_cycle_with_an_event_pauses_the_run_with_a_notification(app):
+    steps(app, 2)
+    notes = []
+    app._notifier = lambda _client: lambda *note: notes.append(note)
+    app.runner.play()
+    with app.runner._lock:  # a cycle that fell back, as the planner records one
+        last = app.runner._records[-1]
+        fell_back = replace(last.frame, plan=replace(last.frame.plan, is_fallback=True))
+        index = last.index + 1000  # apart from the cycles the runner goes on recording
+        app.runner._records.append(Record(index, fell_back, last.states, ("fallback",)))
+    ours = f"fallback at t = {last.t:.1f} s (cycle {index},"
+
+    def paused_for_ours() -> bool:
+        if not app.runner.playing and not any(ours in body for _, body, _ in notes):
+            app.runner.play()  # paused by a fallback of the run itself: go on
+        return any(ours in body for _, body, _ in notes) and not app.runner.playing
+
+    wait_for(paused_for_ours, 60, "the pause")
+    assert ("Paused", "yellow") in [(title, colour) for title, _, colour in notes]
+    assert app._announced >= index
+    app.draw()
+    assert f"fallback at t = {last.t:.1f} s" in app.panel.timeline_note.content
+
+
+def test_a_baseline_is_kept_across_runs_and_drawn_with_them(app):
+    steps(app, 3)
+    recorded = app.runner.records()
+    baseline = app.runner.keep_baseline()
+    assert len(baseline.path) == 1 + sum(len(r.states) for r in recorded)
+    assert baseline.t == tuple(s.t for r in recorded for s in r.states)
+    app.runner.reset()
+    wait_for(lambda: not app.runner.records(), what="the new run")
+    view = app.runner.view()
+    assert view.baseline is baseline
+    steps(app, 2)
+    app.draw()
+    assert app.scene.ghost.points.shape == (len(baseline.path) - 1, 2, 3)
+    t, _u, ghost_u = app.panel.plot_speed.data[:3]
+    inside = (t >= baseline.t[0]) & (t <= baseline.t[-1])
+    assert inside.any() and np.isfinite(ghost_u[inside]).all()
+    assert np.isnan(ghost_u[~inside]).all()
+    assert "**baseline** (paper_s1, variable): running" in app.panel.readout.content
+
+
+def test_the_readout_compares_the_times_to_goal(app):
+    view = app.runner.view()
+    kept = Baseline("paper_s1", "variable", "reached", 27.5, ((0.0, 0.0),), (), ())
+    line = baseline_line(replace(view, baseline=kept, time_to_goal=26.0))
+    assert line == (
+        "**baseline** (paper_s1, variable): reached the goal at 27.5 s; this run 26.0 s (-1.5 s)"
+    )
