@@ -54,7 +54,8 @@ def run_archive(run: RunCopy) -> bytes:
         (out / run.mode).mkdir()
         trace.write_csv(out / run.mode / "trace.csv")
         (out / run.mode / "summary.json").write_text(json.dumps(result, indent=2) + "\n")
-        write_figures(run.scenario, {run.mode: trace}, out, VehicleParams().F_z_threshold)
+        figures = out / "figures.png"
+        write_figures(run.scenario, {run.mode: trace}, figures, VehicleParams().F_z_threshold)
         buffer = io.BytesIO()
         with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
             for name in (f"{run.mode}/trace.csv", f"{run.mode}/summary.json", "figures.png"):

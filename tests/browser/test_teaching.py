@@ -16,6 +16,7 @@ from agv_core.sim.scenario import load
 from app import style
 from app.headless import launch, next_frames, open_planner
 from app.legend import legend_entries
+from app.runner import WEB_PLANNER
 from app.server import DEFAULT_SCENARIO, PlannerApp
 from tests.browser.test_web_planner import (
     GIZMO_LINES,
@@ -230,7 +231,7 @@ def test_download_writes_the_settings_and_loads_back_to_the_same_set_up(session,
     assert "polygon = [[385.0, 240.0], [405.0, 240.0], [405.0, 255.0], [385.0, 255.0]]" in text
     saved = load(path)
     assert dict(saved.planner)["mode"] == "constant"
-    assert saved.planner_settings() == settings
+    assert saved.planner_settings(WEB_PLANNER) == settings  # the web planner's base settings
     # Somewhere else: another scenario, the other mode, then the file is uploaded.
     choose(page, "Scenario", "paper_s2")
     choose(page, "Mode", "variable")
