@@ -201,6 +201,15 @@ def rhs_and_outputs(xs: Any, us: Any, n_total: Any, p: PlantParams) -> tuple[Any
     return derivative, outputs
 
 
+def _rk4(f: ca.Function, state: ca.SX, us: ca.SX, n_total: ca.SX, h: float) -> ca.SX:
+    """One classical Runge-Kutta step of ``h`` with the inputs held."""
+    k1 = f(state, us, n_total)
+    k2 = f(state + h / 2 * k1, us, n_total)
+    k3 = f(state + h / 2 * k2, us, n_total)
+    k4 = f(state + h * k3, us, n_total)
+    return state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def step_function(p: PlantParams) -> ca.Function:
     """``step(x, u, n_total) -> (x_next, F_z_min, outputs)``: ``p.substeps`` RK4 steps of ``p.dt``.
 
@@ -217,11 +226,7 @@ def step_function(p: PlantParams) -> ca.Function:
     state = x0 = ca.SX.sym("x0", N_STATE)
     fz_min = loads(x0)
     for _ in range(p.substeps):
-        k1 = f(state, us, n_total)
-        k2 = f(state + h / 2 * k1, us, n_total)
-        k3 = f(state + h / 2 * k2, us, n_total)
-        k4 = f(state + h * k3, us, n_total)
-        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        state = _rk4(f, state, us, n_total, h)
         fz_min = ca.fmin(fz_min, loads(state))
     out = ca.Function("out", [xs, us, n_total], [outputs])(state, us, n_total)
     return ca.Function(
@@ -247,12 +252,7 @@ def folded_step_function(p: PlantParams) -> ca.Function:
     loads = ca.Function("loads", [xs], [outputs[:4]])
     h = p.dt
     carried = ca.SX.sym("x_and_fz_min", N_STATE + 4)  # the state and the smallest loads so far
-    state = carried[:N_STATE]
-    k1 = f(state, us, n_total)
-    k2 = f(state + h / 2 * k1, us, n_total)
-    k3 = f(state + h / 2 * k2, us, n_total)
-    k4 = f(state + h * k3, us, n_total)
-    state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    state = _rk4(f, carried[:N_STATE], us, n_total, h)
     substep = ca.Function(
         "plant_substep",
         [carried, us, n_total],

@@ -21,14 +21,6 @@ def wait_for(condition, timeout: float = 30.0, what: str = "condition") -> None:
     raise AssertionError(f"timed out waiting for {what}")
 
 
-@pytest.fixture
-def app():
-    planner = PlannerApp(load(DEFAULT_SCENARIO), port=0)
-    planner.start()
-    yield planner
-    planner.stop()
-
-
 def test_every_slider_reaches_the_planner(app):
     for w in WEIGHT_SLIDERS:
         handle = app.panel.weights[w.name]

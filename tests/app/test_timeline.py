@@ -8,17 +8,9 @@ import pytest
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import load
 from app.panel import baseline_line
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.server import DEFAULT_SCENARIO
 from app.timeline import MAX_RECORDS, STATES_EVERY, Baseline, Record, events_of
 from tests.app.test_app_inprocess import wait_for
-
-
-@pytest.fixture
-def app():
-    planner = PlannerApp(load(DEFAULT_SCENARIO), port=0)
-    planner.start()
-    yield planner
-    planner.stop()
 
 
 def steps(app, n: int) -> None:

@@ -2,20 +2,9 @@
 profile in the speed plot, and every candidate's status, cost, iterations and solve time."""
 
 import numpy as np
-import pytest
 
-from agv_core.sim.scenario import load
 from app import style
-from app.server import DEFAULT_SCENARIO, PlannerApp
 from tests.app.test_timeline import steps
-
-
-@pytest.fixture
-def app():
-    planner = PlannerApp(load(DEFAULT_SCENARIO), port=0)
-    planner.start()
-    yield planner
-    planner.stop()
 
 
 def test_the_chosen_plan_is_explained(app):
