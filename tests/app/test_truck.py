@@ -7,7 +7,6 @@ import pytest
 import viser.transforms as vtf
 
 from tests.app.test_timeline import steps
-from tests.app.test_why import app  # noqa: F401 (the fixture)
 
 
 def yaw_and_spin(frame) -> tuple[float, float]:
@@ -16,7 +15,7 @@ def yaw_and_spin(frame) -> tuple[float, float]:
     return math.atan2(-axle[0], axle[1]), math.atan2(matrix[0, 2], matrix[2, 2])
 
 
-def test_front_wheels_steer_and_every_wheel_spins(app):  # noqa: F811
+def test_front_wheels_steer_and_every_wheel_spins(app):
     steps(app, 2)
     app.runner.play()
     truck = app.scene.truck
