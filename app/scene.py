@@ -163,7 +163,9 @@ class Scene:
         drawn = (gizmo, obstacle, at)
 
         def dropped(_notify: Notify, event) -> None:
-            if getattr(event, "phase", "end") == "end":
+            # The gizmos go at the next redraw after Edit field is set to off; a drop before
+            # then must not move the obstacle.
+            if getattr(event, "phase", "end") == "end" and self.edit_mode != "off":
                 self._drop(*drawn)
 
         if mode != "off":
