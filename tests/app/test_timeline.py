@@ -81,13 +81,15 @@ def test_a_cycle_with_an_event_pauses_the_run_with_a_notification(app):
     steps(app, 2)
     notes = []
     app._notifier = lambda _client: lambda *note: notes.append(note)
-    app.runner.play()
     with app.runner._lock:  # a cycle that fell back, as the planner records one
         last = app.runner._records[-1]
-        fell_back = replace(last.frame, plan=replace(last.frame.plan, is_fallback=True))
+        # ahead of the display, so that only a playing display reaches it
+        ahead = replace(last.frame, t_start=last.t + 1.5)
+        fell_back = replace(ahead, plan=replace(ahead.plan, is_fallback=True))
         index = last.index + 1000  # apart from the cycles the runner goes on recording
         app.runner._records.append(Record(index, fell_back, last.states, ("fallback",)))
-    ours = f"fallback at t = {last.t:.1f} s (cycle {index},"
+    ours = f"fallback at t = {last.t + 1.5:.1f} s (cycle {index},"
+    app.runner.play()
 
     def paused_for_ours() -> bool:
         if not app.runner.playing and not any(ours in body for _, body, _ in notes):
@@ -98,7 +100,7 @@ def test_a_cycle_with_an_event_pauses_the_run_with_a_notification(app):
     assert ("Paused", "yellow") in [(title, colour) for title, _, colour in notes]
     assert app._announced >= index
     app.draw()
-    assert f"fallback at t = {last.t:.1f} s" in app.panel.timeline_note.content
+    assert f"fallback at t = {last.t + 1.5:.1f} s" in app.panel.timeline_note.content
 
 
 def test_a_baseline_is_kept_across_runs_and_drawn_with_them(app):
