@@ -13,7 +13,8 @@ from pathlib import Path
 from agv_core.sim.scenario import Scenario, load
 from app.refusal import RefusedError
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "assets" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parent.parent / "assets" / "scenarios"  # the shipped files
+DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"  # what agv serve starts on without a file
 MAX_UPLOADED = 8
 SHOWN_CHARS = 60  # of a refused value, in the refusal
 

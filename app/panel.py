@@ -22,7 +22,6 @@ from viser._messages import GuiSliderMark
 from agv_core.planning.settings import PlannerSettings
 from app import style
 from app.camera import CAMERA_MODES
-from app.catalogue import SCENARIOS
 from app.geometry import RAY_CHOICES
 from app.legend import U_THRESHOLD_HINT, legend_html, weight_hint
 from app.refusal import Notifier, Notify, RefusedError, guarded
@@ -30,7 +29,6 @@ from app.runner import Runner, View
 from app.scene import EDIT_MODES
 from app.timeline import describe
 
-__all__ = ["SCENARIOS", "Panel", "readout"]
 PLOT_WINDOW_S = 30.0
 PLOT_HZ = 2.0  # plot updates a second (each sends the whole window)
 PLOT_EVERY = 5  # plot every 5th plant step (0.1 s)
@@ -59,6 +57,29 @@ TIMELINE_HINT = (
 MARK_LETTERS = {"collision": "C", "lift_off": "L", "fallback": "F"}
 MARKS_LISTED = 12
 PLAY_HINT = "**Press Play** to start the run (or **Step** for one replanning cycle)."
+NO_SELECTION = "Selected obstacle: none (click one)"
+
+
+@dataclass(frozen=True)
+class PanelActions:
+    """What the panel's controls ask of the server (the runner's own controls aside).
+
+    Each is called with a value the panel has checked against what it offers; a RefusedError
+    it raises becomes a notification for the tab whose action it was.
+    """
+
+    choose: Callable[[str, Notify], None]  # a Scenario dropdown label
+    upload: Callable[[str, bytes, Notify], bool]  # file name, content
+    download: Callable[[viser.ClientHandle], None]  # the field, to that tab
+    download_run: Callable[[viser.ClientHandle, Notify], None]  # the run, to that tab
+    keep_baseline: Callable[[Notify], None]
+    camera: Callable[[viser.ClientHandle, str], None]  # one of CAMERA_MODES, for that tab
+    rays: Callable[[str], None]  # one of RAY_CHOICES
+    edit_mode: Callable[[str], None]  # one of EDIT_MODES
+    undo: Callable[[], None]
+    add: Callable[[], None]
+    resize: Callable[[bool], None]  # True: grow, False: shrink
+    delete: Callable[[], None]
 
 
 @dataclass(frozen=True)
@@ -105,7 +126,7 @@ class Panel:
         self,
         server: viser.ViserServer,
         runner: Runner,
-        actions: dict[str, Callable[..., None]],
+        actions: PanelActions,
         notifier: Notifier,
         scenarios: tuple[str, ...],
         current: str,
@@ -128,12 +149,12 @@ class Panel:
                 hint="Keep this run: later runs draw its path as a ghost, its speed in the speed "
                 "plot, and the readout compares the times to goal",
             )
-            keep.on_click(self._on(lambda n, _e: actions["baseline"](n)))
+            keep.on_click(self._on(lambda n, _e: actions.keep_baseline(n)))
             run = gui.add_button(
                 "Download run (.zip)",
                 hint="This run's trace.csv, summary.json and figures.png, as agv simulate writes",
             )
-            run.on_click(self._on(lambda n, e: actions["download_run"](e.client, n)))
+            run.on_click(self._on(lambda n, e: actions.download_run(e.client, n)))
             self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0)
             self._checked(
                 self.speed,
@@ -160,7 +181,7 @@ class Panel:
             camera = gui.add_button_group("Camera", CAMERA_MODES, hint=CAMERA_HINT)
             camera.on_click(
                 self._on(
-                    lambda _n, e: actions["camera"](
+                    lambda _n, e: actions.camera(
                         e.client, one_of("Camera", e.target.value, CAMERA_MODES)
                     )
                 )
@@ -172,19 +193,18 @@ class Panel:
             self._checked(
                 self.rays,
                 lambda v: one_of("LIDAR rays", v, RAY_CHOICES),
-                lambda _n, v: actions["rays"](v),
+                lambda _n, v: actions.rays(v),
             )
         with gui.add_folder("Legend", expand_by_default=False):
             self.legend = gui.add_html(legend_html())
         with gui.add_folder("Readout"):
             self.readout = gui.add_markdown("starting...")
         with gui.add_folder("Cost and speed threshold"):
+            settings = runner.settings
             self.U_threshold = gui.add_slider(
                 "U_threshold [m/s]", *U_THRESHOLD_RANGE, 5.0, hint=U_THRESHOLD_HINT
             )
-            self.U_threshold.value = _snapped(
-                runner.sim.planner.settings.U_threshold, self.U_threshold
-            )
+            self.U_threshold.value = _snapped(settings.U_threshold, self.U_threshold)
             self._checked(
                 self.U_threshold,
                 lambda v: in_range("U_threshold", v, *U_THRESHOLD_RANGE[:2]),
@@ -193,7 +213,7 @@ class Panel:
             gui.add_markdown("Weights are set as log10 (e.g. -2 means 0.01).")
             self.weights: dict[str, viser.GuiSliderHandle] = {}
             for w in WEIGHT_SLIDERS:
-                value = getattr(runner.sim.planner.settings.weights, w.name)
+                value = getattr(settings.weights, w.name)
                 handle = gui.add_slider(
                     f"log10 {w.label}",
                     w.low,
@@ -218,38 +238,36 @@ class Panel:
             self._checked(
                 self.edit,
                 lambda v: one_of("Edit field", v, EDIT_MODES),
-                lambda _n, v: actions["edit"](v),
+                lambda _n, v: actions.edit_mode(v),
             )
             self.scenario = gui.add_dropdown("Scenario", scenarios, initial_value=current)
-            self.scenario.on_update(self._on(lambda n, _e: self._chosen(actions["choose"], n)))
+            self.scenario.on_update(self._on(lambda n, _e: self._chosen(actions.choose, n)))
             upload = gui.add_upload_button("Upload scenario (.toml)", mime_type="*/*")
             upload.on_upload(
-                self._on(
-                    lambda n, _e: actions["upload"](upload.value.name, upload.value.content, n)
-                )
+                self._on(lambda n, _e: actions.upload(upload.value.name, upload.value.content, n))
             )
             self.upload = upload
             download = gui.add_button("Download field (.toml)")
-            download.on_click(self._on(lambda _n, e: actions["download"](e.client)))
+            download.on_click(self._on(lambda _n, e: actions.download(e.client)))
             undo = gui.add_button(
                 "Undo last edit",
                 hint="Take back the last move, turn, addition "
                 "or deletion (the newest 20, since the field was loaded)",
             )
-            undo.on_click(self._on(lambda n, _e: actions["undo"](n)))
+            undo.on_click(self._on(lambda _n, _e: actions.undo()))
             add = gui.add_button("Add obstacle")
-            add.on_click(self._on(lambda n, _e: actions["add"](n)))
-            self.selected = gui.add_markdown("Selected obstacle: none (click one)")
+            add.on_click(self._on(lambda _n, _e: actions.add()))
+            self.selected = gui.add_markdown(NO_SELECTION)
             resize = gui.add_button_group("Resize selected", RESIZE_BUTTONS)
             resize.on_click(
                 self._on(
-                    lambda n, e: actions["resize"](
-                        one_of("Resize selected", e.target.value, RESIZE_BUTTONS), n
+                    lambda _n, e: actions.resize(
+                        one_of("Resize selected", e.target.value, RESIZE_BUTTONS) == "Grow"
                     )
                 )
             )
             delete = gui.add_button("Delete selected obstacle")
-            delete.on_click(self._on(lambda n, _e: actions["delete"](n)))
+            delete.on_click(self._on(lambda _n, _e: actions.delete()))
         with gui.add_folder("Why this plan", expand_by_default=False):
             self.candidates = gui.add_markdown("no replan yet")
             self._candidates_of: tuple[int, bool] | None = None
@@ -353,6 +371,10 @@ class Panel:
                 self.edited = edited
             finally:
                 self._choosing = False
+
+    def show_selected(self, index: int | None) -> None:
+        """Name the selected obstacle (its index in the field; None: nothing selected)."""
+        self.selected.content = NO_SELECTION if index is None else f"Selected obstacle: {index}"
 
     def show_mode(self, mode: str) -> None:
         """Show a loaded scenario's own mode in the Mode dropdown (posting nothing)."""

@@ -234,6 +234,12 @@ class Runner:
             )
             return self.baseline
 
+    @property
+    def settings(self) -> PlannerSettings:
+        """The planner's settings as the runner thread last set them (its current run's)."""
+        with self._lock:
+            return self.sim.planner.settings
+
     def records(self) -> tuple[Record, ...]:
         """The recorded cycles of this run, oldest first (at most MAX_RECORDS)."""
         with self._lock:

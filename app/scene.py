@@ -26,7 +26,7 @@ EDIT_MODES = ("off", "move", "turn")  # the gizmos: hidden, x/y arrows and squar
 GIZMO_SCALE = 10.0
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
-ObstacleClicked = Callable[[Obstacle, Notify], None]
+ObstacleClicked = Callable[[Obstacle], None]
 
 
 class Scene:
@@ -170,7 +170,7 @@ class Scene:
 
         if mode != "off":
             gizmo.on_update(guarded(self.notifier, dropped))
-        prism.on_click(guarded(self.notifier, lambda notify, _e: self.on_clicked(obstacle, notify)))
+        prism.on_click(guarded(self.notifier, lambda _notify, _e: self.on_clicked(obstacle)))
         self.obstacles.append((gizmo, prism))
 
     def drop(self, i: int) -> None:

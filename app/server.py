@@ -8,24 +8,21 @@ What the server exposes, and to whom: docs/web.md, "What the server exposes".
 
 from __future__ import annotations
 
-import math
 import re
 import sys
 import threading
 import time
 from collections import deque
-from dataclasses import replace
 from pathlib import Path
 
 import viser
-from shapely import affinity
 
 from agv_core.planning.settings import PlannerSettings
-from agv_core.sim.scenario import Obstacle, Scenario, ScenarioError, dumps, load, parse
-from app import geometry as geo
+from agv_core.sim.scenario import Scenario, ScenarioError, dumps, load, parse
 from app.archive import RunCopy, run_archive
 from app.camera import Cameras, Pose
-from app.catalogue import SCENARIOS, Catalogue
+from app.catalogue import DEFAULT_SCENARIO, Catalogue
+from app.editing import FieldEditor
 from app.exposure import (
     MAX_UPLOAD_BYTES,
     WILDCARD_HOSTS,
@@ -39,45 +36,15 @@ from app.exposure import (
     start_viser,
 )
 from app.page import LOADING
-from app.panel import WEIGHT_SLIDERS, Panel
+from app.panel import WEIGHT_SLIDERS, Panel, PanelActions
 from app.refusal import Notify, RefusedError
 from app.runner import Runner, View
 from app.scene import Scene
 from app.timeline import describe
 
-DEFAULT_SCENARIO = SCENARIOS / "paper_s1.toml"
 UPDATE_HZ = 20.0
-ADD_SPOTS = ((60.0, 15.0), (60.0, -15.0), (60.0, 0.0), (90.0, 15.0), (90.0, -15.0), (40.0, 15.0))
-ADD_CLEARANCE = 3.0  # [m] an added obstacle keeps this far from the others
-RESIZE_FACTOR = 1.25  # Grow multiplies an obstacle's size by this, Shrink divides
-UNDO_KEPT = 20  # field edits that Undo can take back
 ERRORS_KEPT = 200  # the newest error messages kept in PlannerApp.errors
 ORIGINS_LOGGED = 32  # distinct refused origins printed on the console
-
-
-def moved(obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> Obstacle:
-    """The obstacle turned by ``yaw`` about its centroid, then shifted; coordinates to 1 mm
-    (so a downloaded field reads 392.0, not 391.99999999999994)."""
-    if obstacle.center is not None:
-        return Obstacle(
-            center=(_mm(obstacle.center[0] + shift[0]), _mm(obstacle.center[1] + shift[1])),
-            radius=obstacle.radius,
-        )
-    polygon = affinity.rotate(obstacle.polygon(), yaw, origin="centroid", use_radians=True)
-    polygon = affinity.translate(polygon, *shift)
-    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
-
-
-def resized(obstacle: Obstacle, factor: float) -> Obstacle:
-    """The obstacle scaled by ``factor`` about its centroid (a circle: its radius)."""
-    if obstacle.center is not None:
-        return Obstacle(center=obstacle.center, radius=_mm(obstacle.radius * factor))
-    polygon = affinity.scale(obstacle.polygon(), factor, factor, origin="centroid")
-    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
-
-
-def _mm(value: float) -> float:
-    return round(float(value), 3) + 0.0  # + 0.0: no -0.0
 
 
 def with_settings(scenario: Scenario, settings: PlannerSettings) -> Scenario:
@@ -89,34 +56,8 @@ def with_settings(scenario: Scenario, settings: PlannerSettings) -> Scenario:
     )
 
 
-def moved_in(field: Scenario, obstacle: Obstacle, shift: tuple[float, float], yaw: float):
-    """``field`` with ``obstacle`` turned and shifted; RefusedError unless it stays on the ground.
-
-    (The runner then checks that the scenario loader accepts the new field.)
-    """
-    if not all(math.isfinite(v) for v in (*shift, yaw)):
-        raise RefusedError("Move refused", "the gizmo's pose is not a finite number")
-    if obstacle not in field.obstacles:
-        raise RefusedError(
-            "Move refused", "the field changed during the drag; drag the obstacle again"
-        )
-    c = obstacle.polygon().centroid
-    s, g = field.start, field.goal
-    square = geo.ground((s.x, s.y), (g.x, g.y))
-    if not geo.on_ground(c.x + shift[0], c.y + shift[1], square):
-        cx, cy, side = square
-        raise RefusedError(
-            "Move refused",
-            f"the obstacle would leave the ground (x {cx - side / 2:g}..{cx + side / 2:g} m, "
-            f"y {cy - side / 2:g}..{cy + side / 2:g} m)",
-        )
-    obstacles = list(field.obstacles)
-    obstacles[obstacles.index(obstacle)] = moved(obstacle, shift, yaw)
-    return replace(field, obstacles=tuple(obstacles))
-
-
 class PlannerApp:
-    """Server, runner, scene and panel wired together."""
+    """Server, runner, field editor, scene and panel wired together."""
 
     def __init__(
         self,
@@ -148,30 +89,33 @@ class PlannerApp:
         label = self.catalogue.label_of(scenario) or self.catalogue.add_given(scenario)
         scenario = self._budgeted(scenario)
         self.runner = Runner(scenario, mode, on_error=self._report)
-        self.selected: Obstacle | None = None
         self.cameras = Cameras()
-        self._undo: deque[Scenario] = deque(maxlen=UNDO_KEPT)  # fields before the last edits
-        self._undo_lock = threading.Lock()
         self._event_run, self._announced = 0, -1  # the run and its last event paused for
         self.updates = 0
-        self.scene = Scene(self.server, self._moved, self._clicked, self._notifier)
+        # The editor and the panel each call the other: the panel is made just below.
+        self.editor = FieldEditor(
+            self.runner,
+            on_edited=lambda: self.panel.show_edited(),
+            on_selected=lambda index: self.panel.show_selected(index),
+        )
+        self.scene = Scene(self.server, self.editor.move, self.editor.select, self._notifier)
         self.panel = Panel(
             self.server,
             self.runner,
-            {
-                "choose": self.choose,
-                "upload": self.upload,
-                "download": self.download,
-                "download_run": self.download_run,
-                "baseline": self.keep_baseline,
-                "undo": self.undo,
-                "resize": self.resize_selected,
-                "add": self.add_obstacle,
-                "delete": self.delete_obstacle,
-                "rays": self.scene.set_rays,
-                "camera": self.set_camera,
-                "edit": self.scene.set_edit,
-            },
+            PanelActions(
+                choose=self.choose,
+                upload=self.upload,
+                download=self.download,
+                download_run=self.download_run,
+                keep_baseline=self.keep_baseline,
+                camera=self.set_camera,
+                rays=self.scene.set_rays,
+                edit_mode=self.scene.set_edit,
+                undo=self.editor.undo,
+                add=self.editor.add,
+                resize=self.editor.resize,
+                delete=self.editor.delete,
+            ),
             self._notifier,
             self.catalogue.labels(),
             label,
@@ -301,96 +245,6 @@ class PlannerApp:
                 flush=True,
             )
 
-    # -- field edits --------------------------------------------------------------------------
-    def _edit(self, title: str, edit, undoing: bool = False) -> None:
-        """Apply a field edit; the loader's objection to the edited field becomes a refusal.
-        The field before it is kept for Undo (the newest UNDO_KEPT)."""
-        try:
-            before = self.runner.edit_field(edit)
-        except ScenarioError as exc:
-            where = f"{exc.where}: " if exc.where else ""
-            raise RefusedError(title, f"{where}{exc.problem}") from None
-        if not undoing:
-            self._undo.append(before)
-        self.panel.show_edited()
-
-    def undo(self, _notify: Notify | None = None) -> None:
-        """Put the field back as it was before the last edit (refused if that is not allowed
-        now, e.g. the truck is where the obstacle was)."""
-        with self._undo_lock:
-            if not self._undo:
-                raise RefusedError("Undo refused", "no edit to undo since the field was loaded")
-            previous = self._undo[-1]
-            self.selected = None
-            self._edit("Undo refused", lambda _field: previous, undoing=True)
-            self._undo.pop()
-
-    def _moved(self, obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> None:
-        """A gizmo was dropped: ``obstacle`` (as drawn) is turned and shifted, if allowed."""
-        self._edit("Move refused", lambda field: moved_in(field, obstacle, shift, yaw))
-
-    def _clicked(self, obstacle: Obstacle, _notify: Notify | None = None) -> None:
-        field = self.runner.scenario
-        if obstacle in field.obstacles:
-            self.selected = obstacle
-            self.panel.selected.content = f"Selected obstacle: {field.obstacles.index(obstacle)}"
-
-    def add_obstacle(self, _notify: Notify | None = None) -> None:
-        """A 10 m square ahead of the truck, in the first of ADD_SPOTS clear of every obstacle
-        (by ADD_CLEARANCE); refused when none is."""
-        s = self.runner.view().state
-        world = self.runner.scenario.world()
-        c, n = math.cos(s.psi), math.sin(s.psi)
-        for ahead, right in ADD_SPOTS:
-            x = s.front_x + ahead * c + right * n
-            y = s.front_y + ahead * n - right * c
-            square = Obstacle(
-                vertices=((x - 5, y - 5), (x + 5, y - 5), (x + 5, y + 5), (x - 5, y + 5))
-            )
-            if not world.colliding(square.polygon().buffer(ADD_CLEARANCE)):
-                self._edit(
-                    "Add refused", lambda f, o=square: replace(f, obstacles=(*f.obstacles, o))
-                )
-                return
-        raise RefusedError("Add refused", "no free space ahead of the truck for a 10 m square")
-
-    def resize_selected(self, label: str, _notify: Notify | None = None) -> None:
-        """Grow or shrink the selected obstacle about its centroid by RESIZE_FACTOR."""
-        if self.selected is None:
-            raise RefusedError("Resize refused", "click an obstacle first, then resize it")
-        chosen = self.selected
-        factor = RESIZE_FACTOR if label == "Grow" else 1.0 / RESIZE_FACTOR
-        bigger = resized(chosen, factor)
-
-        def edit(field: Scenario) -> Scenario:
-            if chosen not in field.obstacles:
-                raise RefusedError(
-                    "Resize refused", "the selected obstacle has changed; click it again"
-                )
-            obstacles = list(field.obstacles)
-            obstacles[obstacles.index(chosen)] = bigger
-            return replace(field, obstacles=tuple(obstacles))
-
-        self._edit("Resize refused", edit)
-        self.selected = bigger
-
-    def delete_obstacle(self, _notify: Notify | None = None) -> None:
-        if self.selected is None:
-            raise RefusedError("Delete refused", "click an obstacle first, then delete it")
-        chosen, self.selected = self.selected, None
-        self.panel.selected.content = "Selected obstacle: none (click one)"
-
-        def edit(field: Scenario) -> Scenario:
-            if chosen not in field.obstacles:
-                raise RefusedError(
-                    "Delete refused", "the selected obstacle has changed; click it again"
-                )
-            obstacles = list(field.obstacles)
-            obstacles.remove(chosen)
-            return replace(field, obstacles=tuple(obstacles))
-
-        self._edit("Delete refused", edit)
-
     # -- scenarios ----------------------------------------------------------------------------
     def choose(self, label: str, notify: Notify | None = None) -> None:
         """Load the scenario offered as ``label``; RefusedError for anything not offered.
@@ -426,7 +280,7 @@ class PlannerApp:
 
     def download(self, client: viser.ClientHandle) -> None:
         """The field and the planner's current settings as a scenario file."""
-        scenario = with_settings(self.runner.scenario, self.runner.sim.planner.settings)
+        scenario = with_settings(self.runner.scenario, self.runner.settings)
         stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario.name).strip("._") or "scenario"
         client.send_file_download(
             f"{stem}.toml", dumps(scenario).encode("utf-8"), save_immediately=True
@@ -453,8 +307,7 @@ class PlannerApp:
 
     def _load(self, scenario: Scenario, label: str, notify: Notify | None) -> None:
         scenario = self._budgeted(scenario)
-        self.selected = None
-        self._undo.clear()
+        self.editor.forget()
         on_error = None if notify is None else lambda m: notify("Load failed", m, "red")
         mode = dict(scenario.planner).get("mode")
         self.runner.load(scenario, on_error, mode)
@@ -502,7 +355,7 @@ def serve(
     app = PlannerApp(scenario, mode, host, port, budget, allow_origins, share)
     app.start()
     app.ready.wait()
-    kind = app.runner.sim.planner.settings.budget
+    kind = app.runner.settings.budget
     print(
         f"agv serve: {scenario.name} ({mode} speed, {kind} budget) at {url(host, app.port)}",
         flush=True,

@@ -21,8 +21,9 @@ from pathlib import Path
 from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
+from app.catalogue import DEFAULT_SCENARIO
 from app.headless import launch, open_planner
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.server import PlannerApp
 from app.timeline import MAX_RECORDS
 
 

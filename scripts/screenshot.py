@@ -16,8 +16,9 @@ from pathlib import Path
 from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
+from app.catalogue import DEFAULT_SCENARIO
 from app.headless import launch, next_frames, open_planner
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.server import PlannerApp
 
 
 def main() -> None:

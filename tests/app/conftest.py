@@ -4,7 +4,8 @@
 import pytest
 
 from agv_core.sim.scenario import load
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.catalogue import DEFAULT_SCENARIO
+from app.server import PlannerApp
 
 
 @pytest.fixture

@@ -7,9 +7,10 @@ from dataclasses import replace
 import pytest
 
 from agv_core.sim.scenario import load
+from app.catalogue import DEFAULT_SCENARIO
 from app.panel import WEIGHT_SLIDERS
 from app.refusal import RefusedError
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.server import PlannerApp
 
 
 def wait_for(condition, timeout: float = 30.0, what: str = "condition") -> None:
@@ -28,19 +29,19 @@ def test_every_slider_reaches_the_planner(app):
         handle.value = target
         wait_for(
             lambda w=w, target=target: math.isclose(
-                getattr(app.runner.sim.planner.settings.weights, w.name), 10.0**target, rel_tol=1e-9
+                getattr(app.runner.settings.weights, w.name), 10.0**target, rel_tol=1e-9
             ),
             what=f"{w.name} in the planner",
         )
     app.panel.U_threshold.value = 12.5
-    wait_for(lambda: app.runner.sim.planner.settings.U_threshold == 12.5, what="U_threshold")
+    wait_for(lambda: app.runner.settings.U_threshold == 12.5, what="U_threshold")
 
 
 def test_moving_one_slider_leaves_every_other_setting_exact(app):
-    before = app.runner.sim.planner.settings
+    before = app.runner.settings
     app.panel.weights["w_psi"].value = -1.5
-    wait_for(lambda: app.runner.sim.planner.settings.weights.w_psi == 10.0**-1.5, what="w_psi")
-    after = app.runner.sim.planner.settings
+    wait_for(lambda: app.runner.settings.weights.w_psi == 10.0**-1.5, what="w_psi")
+    after = app.runner.settings
     # w_t = 0.05 shows as -1.3 on its slider, which is 0.0501: it must stay 0.05.
     assert replace(after.weights, w_psi=before.weights.w_psi) == before.weights
     assert after.U_threshold == before.U_threshold
@@ -50,7 +51,7 @@ def test_the_readout_names_the_budget(app):
     wait_for(lambda: "**budget** work" in app.panel.readout.content, what="the readout")
     wall = PlannerApp(load(DEFAULT_SCENARIO), port=0, budget="wall")
     try:
-        assert wall.runner.sim.planner.settings.budget == "wall"
+        assert wall.runner.settings.budget == "wall"
         wall.draw()
         assert "**budget** wall" in wall.panel.readout.content
     finally:
@@ -120,7 +121,7 @@ def test_an_obstacle_dropped_on_the_truck_is_refused_and_the_run_goes_on(app):
 
 def test_undo_takes_back_the_last_edits_in_turn(app):
     default = load(DEFAULT_SCENARIO)
-    app.add_obstacle()
+    app.editor.add()
     added = app.runner.scenario.obstacles[-1].polygon()
     assert len(app.runner.scenario.obstacles) == 4
     assert not any(o.intersects(added.buffer(3.0)) for o in default.world().obstacles)
@@ -131,31 +132,63 @@ def test_undo_takes_back_the_last_edits_in_turn(app):
     gizmo.position = (x + 7.0, y, z)
     app.scene.drop(0)
     assert app.runner.scenario.obstacles[0] != default.obstacles[0]
-    app.undo()
+    app.editor.undo()
     assert app.runner.scenario.obstacles[0] == default.obstacles[0]
     assert len(app.runner.scenario.obstacles) == 4
-    app.undo()
+    app.editor.undo()
     assert app.runner.scenario == default
     with pytest.raises(RefusedError, match="no edit to undo"):
-        app.undo()
+        app.editor.undo()
     wait_for(lambda: len(app.runner.sim.world.obstacles) == 3, what="the planner's field")
 
 
 def test_a_selected_obstacle_grows_and_shrinks_about_its_centroid(app):
     default = load(DEFAULT_SCENARIO)
     with pytest.raises(RefusedError, match="click an obstacle first"):
-        app.resize_selected("Grow")
-    app._clicked(default.obstacles[0])
-    app.resize_selected("Grow")
+        app.editor.resize(grow=True)
+    app.editor.select(default.obstacles[0])
+    app.editor.resize(grow=True)
     grown = app.runner.scenario.world().obstacles[0]
     before = default.world().obstacles[0]
     assert grown.area == pytest.approx(before.area * 1.25**2)
     assert (grown.centroid.x, grown.centroid.y) == pytest.approx(
         (before.centroid.x, before.centroid.y)
     )
-    app._clicked(default.obstacles[1])  # a circle: its radius
-    app.resize_selected("Shrink")
+    app.editor.select(default.obstacles[1])  # a circle: its radius
+    app.editor.resize(grow=False)
     assert app.runner.scenario.obstacles[1].radius == pytest.approx(10.0 / 1.25, abs=1e-3)
-    app.undo()
-    app.undo()
+    app.editor.undo()
+    app.editor.undo()
     assert app.runner.scenario == default
+
+
+def test_a_deleted_obstacle_comes_back_with_undo_and_the_panel_names_the_selection(app):
+    default = load(DEFAULT_SCENARIO)
+    app.editor.select(default.obstacles[2])
+    assert app.panel.selected.content == "Selected obstacle: 2"
+    app.editor.delete()
+    assert app.runner.scenario.obstacles == default.obstacles[:2]
+    assert app.panel.selected.content == "Selected obstacle: none (click one)"
+    with pytest.raises(RefusedError, match="click an obstacle first"):
+        app.editor.delete()
+    wait_for(lambda: len(app.runner.sim.world.obstacles) == 2, what="the planner's field")
+    app.editor.undo()
+    assert app.runner.scenario == default
+    wait_for(lambda: len(app.runner.sim.world.obstacles) == 3, what="the planner's field")
+
+
+def test_an_obstacle_changed_since_it_was_selected_is_not_resized(app):
+    default = load(DEFAULT_SCENARIO)
+    app.editor.select(default.obstacles[0])
+    app.editor.move(default.obstacles[0], (7.0, 0.0), 0.0)
+    moved = app.runner.scenario
+    with pytest.raises(RefusedError, match="has changed; click it again") as refused:
+        app.editor.resize(grow=True)
+    assert refused.value.title == "Resize refused"
+    assert app.runner.scenario is moved
+    with pytest.raises(RefusedError, match="has changed; click it again") as refused:
+        app.editor.delete()
+    assert refused.value.title == "Delete refused" and app.editor.selected is None
+    assert app.runner.scenario is moved
+    app.editor.select(default.obstacles[0])  # as drawn before the move: not in the field now
+    assert app.editor.selected is None

@@ -14,8 +14,8 @@ import viser
 from websockets.exceptions import ConnectionClosedError, InvalidStatus
 
 from agv_core.sim.scenario import load, parse
-from app.catalogue import SCENARIOS
-from app.server import DEFAULT_SCENARIO, ERRORS_KEPT, PlannerApp, with_settings
+from app.catalogue import DEFAULT_SCENARIO, SCENARIOS
+from app.server import ERRORS_KEPT, PlannerApp, with_settings
 from tests.app.test_app_inprocess import wait_for
 from tests.app.wire import Wire
 
@@ -313,7 +313,7 @@ def received_download(tab: Wire) -> bytes:
 
 def downloaded(app, field):
     """What Download writes for ``field``: it and the planner's settings."""
-    return with_settings(field, app.runner.sim.planner.settings)
+    return with_settings(field, app.runner.settings)
 
 
 @pytest.mark.parametrize(

@@ -7,8 +7,8 @@ import pytest
 
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import load
+from app.catalogue import DEFAULT_SCENARIO
 from app.panel import baseline_line
-from app.server import DEFAULT_SCENARIO
 from app.timeline import MAX_RECORDS, STATES_EVERY, Baseline, Record, events_of
 from tests.app.test_app_inprocess import wait_for
 

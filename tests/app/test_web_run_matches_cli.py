@@ -10,8 +10,8 @@ import pytest
 
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import load
-from app.panel import SCENARIOS
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.catalogue import DEFAULT_SCENARIO, SCENARIOS
+from app.server import PlannerApp
 from tests.app.test_app_inprocess import wait_for
 
 OTHER = (
@@ -36,7 +36,7 @@ def test_playing_to_the_end_gives_the_outcome_and_time_of_agv_simulate(app, name
     expected = Simulation(load(SCENARIOS / f"{name}.toml"), mode).run()
     assert app.upload("other.toml", OTHER.encode(), lambda *note: None)
     wait_for(lambda: app.runner.scenario.name == "other", what="the upload")
-    wait_for(lambda: app.runner.sim.planner.settings.weights.w_t == 0.2, what="its weights")
+    wait_for(lambda: app.runner.settings.weights.w_t == 0.2, what="its weights")
     app.choose(name)  # what picking it in the Scenario dropdown calls
     wait_for(lambda: app.runner.scenario.name == name, what=f"{name} to load")
     app.panel.mode.value = mode

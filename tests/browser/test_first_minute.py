@@ -9,10 +9,11 @@ import urllib.request
 from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
+from app.catalogue import DEFAULT_SCENARIO
 from app.headless import launch
 from app.page import LOADING, TITLE
 from app.panel import PLAY_HINT
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.server import PlannerApp
 from tests.browser.test_web_planner import wait_for
 from tests.cli import AGV
 

@@ -14,10 +14,11 @@ from playwright.sync_api import sync_playwright
 from agv_core.planning.settings import Weights
 from agv_core.sim.scenario import load
 from app import style
+from app.catalogue import DEFAULT_SCENARIO
 from app.headless import launch, next_frames, open_planner
 from app.legend import legend_entries
 from app.runner import WEB_PLANNER
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.server import PlannerApp
 from tests.browser.test_web_planner import (
     GIZMO_LINES,
     GIZMO_SHOWN,
@@ -219,10 +220,10 @@ def test_download_writes_the_settings_and_loads_back_to_the_same_set_up(session,
     page.locator("[data-test-slider='w_psi']").focus()
     for _ in range(5):
         page.keyboard.press("ArrowRight")
-    wait_for(lambda: app.runner.sim.planner.settings.weights.w_psi == 10.0**-1.5, what="w_psi")
+    wait_for(lambda: app.runner.settings.weights.w_psi == 10.0**-1.5, what="w_psi")
     choose(page, "Mode", "constant")
     wait_for(lambda: app.runner.sim.mode == "constant", what="the constant mode")
-    settings = app.runner.sim.planner.settings
+    settings = app.runner.settings
     with page.expect_download(timeout=60000) as download:
         page.get_by_role("button", name="Download field (.toml)").click()
     path = tmp_path / "mine.toml"

@@ -17,9 +17,9 @@ import viser
 from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
-from app.catalogue import SCENARIOS
+from app.catalogue import DEFAULT_SCENARIO, SCENARIOS
 from app.headless import launch, next_frames, open_planner
-from app.server import DEFAULT_SCENARIO, PlannerApp
+from app.server import PlannerApp
 
 # Small, because under software WebGL the page takes seconds per MB to send a file (the
 # documented limit is tested over a websocket in tests/app/test_exposure.py).
@@ -133,13 +133,13 @@ def test_a_second_tab_sees_the_same_scene(session):
 def test_a_slider_moved_with_the_keyboard_changes_the_planner(session):
     app, page, _ = session
     assert page.evaluate(SLIDER_NEAR_LABEL, "U_threshold")
-    before = app.runner.sim.planner.settings.U_threshold
+    before = app.runner.settings.U_threshold
     slider = page.locator("[data-test-slider='U_threshold']")
     slider.focus()
     for _ in range(4):
         page.keyboard.press("ArrowLeft")
     wait_for(
-        lambda: app.runner.sim.planner.settings.U_threshold == before - 2.0,
+        lambda: app.runner.settings.U_threshold == before - 2.0,
         what="U_threshold in the planner",
     )
 
