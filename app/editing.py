@@ -23,6 +23,7 @@ from app.refusal import RefusedError
 from app.runner import Runner
 
 Edit = Callable[[Scenario], Scenario]
+# [m] where Add obstacle tries, in turn: (ahead of, to the right of) the truck's front axle centre
 ADD_SPOTS = ((60.0, 15.0), (60.0, -15.0), (60.0, 0.0), (90.0, 15.0), (90.0, -15.0), (40.0, 15.0))
 ADD_SIDE = 10.0  # [m] Add obstacle adds a square this wide
 ADD_CLEARANCE = 3.0  # [m] an added obstacle keeps this far from the others
@@ -102,6 +103,9 @@ class FieldEditor:
     (the fields before the newest UNDO_KEPT edits) always match the runner's field.
     ``on_edited`` is called after every applied edit, ``on_selected`` with the selected
     obstacle's index whenever the selection changes (None: nothing selected).
+
+    ``on_edited`` runs once the editor's lock is released: it takes the panel's Scenario lock,
+    which a scenario load holds while it calls ``forget``.
     """
 
     def __init__(
@@ -137,9 +141,8 @@ class FieldEditor:
         self._on_edited()
 
     def add(self) -> None:
-        """An ADD_SIDE square ahead of the truck, in the first of ADD_SPOTS (metres ahead, to
-        the right of its front axle) clear of every obstacle by ADD_CLEARANCE; refused when
-        none is."""
+        """An ADD_SIDE square ahead of the truck, in the first of ADD_SPOTS clear of every
+        obstacle by ADD_CLEARANCE; refused when none is."""
         s = self.runner.view().state
         with self._lock:
             world = self.runner.scenario.world()
