@@ -39,8 +39,10 @@ def app(server):
     if server.panel.current != "paper_s1":
         server.choose("paper_s1")
     default = load(DEFAULT_SCENARIO)
-    if server.runner.scenario != default:
+    if server.runner.scenario != default:  # an edit: the simulation's own scenario is as loaded
+        sim = server.runner.sim
         server.runner.load(default)
+        wait_for(lambda: server.runner.sim is not sim, what="the default scenario reloaded")
     wait_for(lambda: server.runner.sim.scenario == default, what="the default scenario")
 
 
