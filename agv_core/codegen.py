@@ -28,10 +28,13 @@ The cache folder is ``$AGV_MPC_CACHE``, else ``$XDG_CACHE_HOME/agv-mpc``, else
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import hashlib
 import logging
 import os
 import shutil
+import signal
 import subprocess
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -45,6 +48,7 @@ CODEGEN_MODES: tuple[Codegen, ...] = ("off", "on", "background")
 FLAGS = ("-O1", "-fPIC", "-shared")  # no -march, no -ffast-math: same arithmetic as the VM
 COMPILE_TIMEOUT_S = 1800.0
 LOG = logging.getLogger("agv_core.codegen")
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal this process gets when its parent dies
 
 
 def cache_folder() -> Path:
@@ -85,7 +89,8 @@ class Libraries:
     ``path_of(name, nlp)`` is where the library of an NLP lives; ``ready`` tells whether it is
     there; ``compile_now`` makes it (the C source is generated in the calling thread, CasADi
     not being thread-safe; the compiler runs on all cores). The background path runs
-    ``compile_now`` in a separate, low-priority process (``agv_core.planning.background``).
+    ``compile_now`` in a separate, low-priority process (``detach``; the OCPs':
+    ``agv_core.planning.background``, the plant's step: ``agv_core.plant.background``).
     """
 
     def __init__(
@@ -178,6 +183,21 @@ class Libraries:
         finally:
             source.unlink(missing_ok=True)
             partial.unlink(missing_ok=True)
+
+
+def detach() -> None:
+    """Make this process a background compiler: run at the lowest priority, hold none of the
+    parent's terminal or pipes (a caller that reads the parent's output to its end must not wait
+    for a compile), and die with the parent (Linux; elsewhere the process ends when its compile
+    does)."""
+    with contextlib.suppress(OSError):
+        os.nice(19)
+    devnull = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(devnull, fd)
+    os.close(devnull)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
 
 
 def nlp_functions(solver: ca.Function) -> list[ca.Function]:

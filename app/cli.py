@@ -15,7 +15,7 @@ from app.sweep.command import OneLineParser
 
 
 def _demo(_args: argparse.Namespace) -> int:
-    from agv_core.vehicle.plant_validation import validate
+    from agv_core.plant.validation import validate
 
     print("Driving the 14-DoF truck through the paper's plant manoeuvres (Figs. 7-12)...")
     print(validate().table())

@@ -23,10 +23,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from agv_core.planning.settings import PlannerSettings
+from agv_core.plant.plant import PlantState
 from agv_core.sim.closed_loop import Frame, Simulation
 from agv_core.sim.scenario import Scenario, ScenarioError, dumps, parse
 from agv_core.sim.world import footprint
-from agv_core.vehicle.plant import PlantState
 from app.archive import RunCopy
 from app.memory import release_freed_memory
 from app.timeline import MAX_RECORDS, Baseline, Record, baseline_of, record, states_until

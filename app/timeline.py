@@ -12,8 +12,8 @@ import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+from agv_core.plant.plant import PlantState
 from agv_core.sim.closed_loop import Frame
-from agv_core.vehicle.plant import PlantState
 
 MAX_RECORDS = 240  # cycles kept: 120 s of run at 0.5 s a cycle (a scenario runs 60 s by default)
 STATES_EVERY = 5  # a record keeps every 5th plant state (0.1 s), as the plots show them

@@ -16,7 +16,7 @@ import trimesh
 import viser
 import viser.transforms as vtf
 
-from agv_core.vehicle.plant import PlantState
+from agv_core.plant.plant import PlantState
 
 GLB = Path(__file__).resolve().parent.parent / "assets" / "truck.glb"
 WHEELS = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")

@@ -2,7 +2,7 @@
 
     python bench/vehicle_validation.py [--json PATH] [--codegen on]
 
-What is measured and how: see ``agv_core/vehicle/plant_validation.py``. Targets: top speed
+What is measured and how: see ``agv_core/plant/validation.py``. Targets: top speed
 28-33 m/s; each K within 20 % of the paper; Fz error <= 0.10; envelope error <= 0.20;
 plant_wall_per_sim_s <= 0.02.
 """
@@ -13,8 +13,8 @@ import argparse
 import json
 from pathlib import Path
 
-from agv_core.vehicle.plant import Plant
-from agv_core.vehicle.plant_validation import validate
+from agv_core.plant.plant import Plant
+from agv_core.plant.validation import validate
 
 
 def main() -> None:

@@ -14,9 +14,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from agv_core.vehicle import experiments as ex
+from agv_core.plant import experiments as ex
+from agv_core.plant.plant import Plant
 from agv_core.vehicle.envelope import a_x_max, a_x_min
-from agv_core.vehicle.plant import Plant
 
 
 def longitudinal_cycle(plant: Plant, out: Path) -> None:

@@ -17,10 +17,10 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import minimize
 
-from agv_core.vehicle import experiments as ex
+from agv_core.plant import experiments as ex
+from agv_core.plant.params import PlantParams, PowertrainParams
+from agv_core.plant.plant import Plant
 from agv_core.vehicle.envelope import a_x_max
-from agv_core.vehicle.plant import Plant
-from agv_core.vehicle.plant_params import PlantParams, PowertrainParams
 
 SPEEDS = np.arange(5.0, 25.01, 2.5)
 TOP_SPEED = 30.4

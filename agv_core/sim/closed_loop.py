@@ -18,12 +18,15 @@ from typing import Literal
 
 import numpy as np
 
-from agv_core.planning.background import compile_plant_in_background
 from agv_core.planning.halfplanes import union_test
 from agv_core.planning.plan import Goal, Plan, PlanningState
 from agv_core.planning.planner import Planner
 from agv_core.planning.settings import Mode, PlannerSettings
 from agv_core.planning.solver_cache import SolverCache
+from agv_core.plant.background import compile_plant_in_background
+from agv_core.plant.driver import Driver, Reference
+from agv_core.plant.params import PlantParams
+from agv_core.plant.plant import Plant, PlantInputs, PlantState
 from agv_core.regions.processor import process
 from agv_core.regions.sequences import direction_score, shortest_paths
 from agv_core.regions.settings import RegionSettings
@@ -32,11 +35,8 @@ from agv_core.sensing.lidar import ObstacleSet, Scan, scan
 from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
 from agv_core.sim.world import World, footprint
-from agv_core.vehicle.driver import Driver, Reference
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
-from agv_core.vehicle.plant import Plant, PlantInputs, PlantState
-from agv_core.vehicle.plant_params import PlantParams
 
 Outcome = Literal["running", "reached", "collision", "lift_off", "timeout", "stuck"]
 STOPPED_SPEED = 0.3

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agv_core.checks import require_finite, require_positive
+from agv_core.plant.plant import PlantInputs, PlantState
 from agv_core.vehicle.envelope import a_x_max, a_x_min
 from agv_core.vehicle.params import VehicleParams
-from agv_core.vehicle.plant import PlantInputs, PlantState
 
 
 @dataclass(frozen=True)

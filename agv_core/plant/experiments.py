@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agv_core.vehicle.driver import Driver
-from agv_core.vehicle.plant import Plant, PlantInputs, PlantState
+from agv_core.plant.driver import Driver
+from agv_core.plant.plant import Plant, PlantInputs, PlantState
 
 
 @dataclass(frozen=True)

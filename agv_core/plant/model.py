@@ -19,9 +19,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from agv_core.vehicle.combined_tire import combined_forces
-from agv_core.vehicle.piecewise import piecewise_linear
-from agv_core.vehicle.plant_params import PlantParams
+from agv_core.plant.combined_tire import combined_forces
+from agv_core.plant.params import PlantParams
+from agv_core.plant.piecewise import piecewise_linear
 
 STATE_NAMES = (
     "X", "Y", "psi", "u", "v", "r",

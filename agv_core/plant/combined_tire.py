@@ -2,17 +2,17 @@
 
 The lateral pure-slip curve is the planning model's axle curve scaled to one tire (nominal load
 FZ0 / 2, which makes two equally loaded tires give exactly the axle force), with the same
-zero-slip convention (see ``tire.py``). Longitudinal force and the combined-slip weighting
-functions G_xa, G_yk follow the magic formula's usual form.
+zero-slip convention (see ``agv_core.vehicle.tire``). Longitudinal force and the combined-slip
+weighting functions G_xa, G_yk follow the magic formula's usual form.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from agv_core.plant.params import CombinedSlipTire
 from agv_core.vehicle.backend import ops
 from agv_core.vehicle.params import PacejkaLateral
-from agv_core.vehicle.plant_params import CombinedSlipTire
 from agv_core.vehicle.tire import lateral_force
 
 

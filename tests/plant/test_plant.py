@@ -6,13 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from agv_core.vehicle import experiments as ex
-from agv_core.vehicle.driver import Driver
+from agv_core.plant import experiments as ex
+from agv_core.plant.driver import Driver
+from agv_core.plant.model import IDX
+from agv_core.plant.params import PlantParams, SuspensionParams
+from agv_core.plant.plant import Plant, PlantInputs
+from agv_core.plant.validation import lateral_transfer, longitudinal_transfer
 from agv_core.vehicle.envelope import a_x_max, a_x_min
-from agv_core.vehicle.plant import Plant, PlantInputs
-from agv_core.vehicle.plant_model import IDX
-from agv_core.vehicle.plant_params import PlantParams, SuspensionParams
-from agv_core.vehicle.plant_validation import lateral_transfer, longitudinal_transfer
 
 G = 9.81
 

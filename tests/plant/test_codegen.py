@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from agv_core.codegen import Libraries, find_compiler
-from agv_core.vehicle.plant import Plant, PlantInputs
-from agv_core.vehicle.plant_params import PlantParams
+from agv_core.plant.params import PlantParams
+from agv_core.plant.plant import Plant, PlantInputs
 
 SHORT = PlantParams()  # the full plant: its folded step compiles in seconds
 

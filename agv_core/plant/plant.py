@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from agv_core.codegen import Codegen, Libraries
-from agv_core.vehicle.plant_model import (
+from agv_core.plant.model import (
     IDX,
     N_STATE,
     OUT,
@@ -26,7 +26,7 @@ from agv_core.vehicle.plant_model import (
     geometry,
     step_function,
 )
-from agv_core.vehicle.plant_params import PlantParams
+from agv_core.plant.params import PlantParams
 
 WHEELS = ("fl", "fr", "rl", "rr")
 
@@ -56,7 +56,7 @@ class PlantState:
     """A snapshot of the plant after a step (safe to hand to other threads)."""
 
     t: float
-    x: np.ndarray  # the full state vector, read-only, order of plant_model.STATE_NAMES
+    x: np.ndarray  # the full state vector, read-only, order of model.STATE_NAMES
     F_z: tuple[float, float, float, float]  # tire loads now [N]
     F_z_min: tuple[float, float, float, float]  # smallest tire loads during the last step [N]
     a_x: float

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agv_core.vehicle import experiments as ex
+from agv_core.plant import experiments as ex
+from agv_core.plant.plant import Plant
 from agv_core.vehicle.envelope import a_x_max, a_x_min
 from agv_core.vehicle.params import VehicleParams
-from agv_core.vehicle.plant import Plant
 
 PAPER = {
     "top_speed_mps": 30.4,
