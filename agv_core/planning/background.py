@@ -1,10 +1,10 @@
 """Compiling libraries in a separate, low-priority process (``codegen = "background"``).
 
-The process builds the OCPs of the given shapes itself,
-generates their C source and compiles it into the cache folder, one after the other on one
-core, at the lowest CPU priority: the planner's process keeps its core and never shares a
-CasADi object with another thread. A library appears under its final name only when complete
-(``Libraries._compile``).
+The process builds the OCPs of the given shapes itself, generates their C source and compiles
+it into the cache folder, one after the other on one core, at the lowest CPU priority: the
+planner's process keeps its core and never shares a CasADi object with another thread. A
+library appears under its final name only when complete (``Libraries._compile``). The plant's
+step compiles the same way in ``agv_core.plant.background``.
 """
 
 from __future__ import annotations
