@@ -19,7 +19,6 @@ from scipy.optimize import fsolve
 from agv_core.vehicle.params import PacejkaLateral, VehicleParams
 from agv_core.vehicle.tire import cornering_stiffness, lateral_force
 
-PUBLISHED_LOADS = (13680.0, 12696.0)  # F_zf0, F_zr0 in the authors' parameter table [N]
 U_TEST = 20.0  # m/s, the paper's start speed
 
 
@@ -53,12 +52,16 @@ def peak(force, F_z: float, sign: float) -> float:
     return max(abs(force(a, F_z)) for a in alphas)
 
 
+def _number(x: float) -> str:
+    return f"{x:.0f}" if abs(x) >= 1000 else f"{x:.4g}"
+
+
 def loads_table(v: VehicleParams) -> None:
     p = v.tire
-    balanced = Axles(v.F_zf0, v.F_zr0)
-    published = Axles(*PUBLISHED_LOADS)
+    balanced = Axles(*v.balanced_axle_loads())
+    published = Axles(v.F_zf0, v.F_zr0)  # the authors' parameter table
     print("## Static axle loads\n")
-    print("| quantity | moment balance | published | published / balance |")
+    print("| quantity | moment balance (plant) | published (planner) | published / balance |")
     print("|---|---|---|---|")
     rows = []
     for name, f in (
@@ -79,8 +82,8 @@ def loads_table(v: VehicleParams) -> None:
         ("pitch moment about the CG (N m)", lambda a: a.F_zf * v.L_f - a.F_zr * v.L_r),
     ):
         b, q = f(balanced), f(published)
-        ratio = q / b if abs(b) > 1e-6 else float("nan")
-        rows.append(f"| {name} | {b:.4g} | {q:.4g} | {ratio:.4f} |")
+        ratio = f"{q / b:.4f}" if abs(b) > 1e-6 else "-"
+        rows.append(f"| {name} | {_number(b)} | {_number(q)} | {ratio} |")
     print("\n".join(rows) + "\n")
 
 

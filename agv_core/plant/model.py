@@ -59,7 +59,8 @@ def geometry(p: PlantParams) -> Geometry:
     half = v.track / 2.0
     x = np.array([v.L_f, v.L_f, -v.L_r, -v.L_r])
     y = np.array([half, -half, half, -half])
-    F_z0 = np.array([v.F_zf0, v.F_zf0, v.F_zr0, v.F_zr0]) / 2.0
+    F_zf0, F_zr0 = v.balanced_axle_loads()
+    F_z0 = np.array([F_zf0, F_zf0, F_zr0, F_zr0]) / 2.0
     F_s0 = F_z0 - s.m_u * v.g
     x_cg_sprung = float(np.dot(F_s0, x) / F_s0.sum())
     return Geometry(x, y, x - x_cg_sprung, F_z0, F_s0, v.M - 4.0 * s.m_u)

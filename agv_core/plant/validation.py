@@ -59,12 +59,13 @@ def envelope_error(plant: Plant, vehicle: VehicleParams) -> tuple[float, list[tu
 def longitudinal_transfer(plant: Plant, vehicle: VehicleParams) -> float:
     """K_zx from the two simulation sets of paper Fig. 7 (settled samples only)."""
     a, dF = [], []
+    F_zr0 = vehicle.balanced_axle_loads()[1]  # the plant's own rear load at rest
     for level in (0.2, 0.4, 0.6, 0.8, 1.0):
         for throttle, brake, speed in ((level, 0.0, 5.0), (0.0, level, 28.0)):
             rec = ex.constant_pedal(plant, throttle, brake, speed, duration=30.0)
             settled = rec.t > 1.0
             a.append(rec.a_x[settled])
-            dF.append(rec.F_z[settled, 2] + rec.F_z[settled, 3] - vehicle.F_zr0)
+            dF.append(rec.F_z[settled, 2] + rec.F_z[settled, 3] - F_zr0)
     return slope_through_origin(np.concatenate(a), np.concatenate(dF))
 
 
@@ -76,6 +77,7 @@ def lateral_transfer(plant: Plant, vehicle: VehicleParams) -> tuple[float, float
     F = rec.F_z[settled]
     kzyf = slope_through_origin(a_y, (F[:, 1] - F[:, 0]) / 2.0)
     kzyr = slope_through_origin(a_y, (F[:, 3] - F[:, 2]) / 2.0)
+    # the planning model's Eq. (17), with its own static load
     predicted = 0.5 * (vehicle.F_zr0 + vehicle.K_zx * rec.a_x[settled]) - vehicle.K_zyr * a_y
     rel_rms = float(np.sqrt(np.mean((predicted - F[:, 2]) ** 2)) / np.sqrt(np.mean(F[:, 2] ** 2)))
     return kzyf, kzyr, rel_rms, float(np.max(np.abs(a_y)))

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 from agv_core.checks import require_finite, require_ordered, require_positive
 
 GRAVITY = 9.81
+LOAD_SUM_TOL = 0.01  # share of M g by which the two static axle loads may miss it
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,9 @@ class VehicleParams:
     """The 3-DoF planning model's truck (paper Eq. 14-25) with the OCP's physical bounds.
 
     ``front_overhang`` is the body ahead of the front axle; with ``length`` and ``width`` it gives
-    the footprint used for collisions.
+    the footprint used for collisions. ``F_zf0`` and ``F_zr0`` are the authors' published static
+    axle loads; they sum to M g but put the CG 1.2 cm ahead of L_f, L_r (docs/vehicle.md, "Where
+    the model departs from the authors' code"); ``balanced_axle_loads`` are the ones L_f, L_r give.
     """
 
     M: float = 2688.7
@@ -88,6 +91,8 @@ class VehicleParams:
     U_min: float = 0.01
     U_max: float = 29.0
     F_z_threshold: float = 1000.0
+    F_zf0: float = 13680.0
+    F_zr0: float = 12696.0
     tire: PacejkaLateral = field(default_factory=PacejkaLateral)
     envelope: AccelEnvelope = field(default_factory=AccelEnvelope)
 
@@ -107,7 +112,15 @@ class VehicleParams:
             "s_max_deg",
             "J_max",
             "U_max",
+            "F_zf0",
+            "F_zr0",
         )
+        weight = self.M * self.g
+        if abs(self.F_zf0 + self.F_zr0 - weight) > LOAD_SUM_TOL * weight:
+            raise ValueError(
+                f"VehicleParams: F_zf0 + F_zr0 ({self.F_zf0 + self.F_zr0:g} N) must equal M g "
+                f"({weight:g} N) within {LOAD_SUM_TOL:.0%}"
+            )
         for name in ("K_zx", "K_zyf", "K_zyr", "U_min", "F_z_threshold"):
             if getattr(self, name) < 0:
                 raise ValueError(f"VehicleParams.{name} must be >= 0, got {getattr(self, name)!r}")
@@ -121,15 +134,14 @@ class VehicleParams:
     def wheelbase(self) -> float:
         return self.L_f + self.L_r
 
-    @property
-    def F_zf0(self) -> float:
-        """Static front axle load M g L_r / (L_f + L_r), paper Eq. (15)-(16)."""
-        return self.M * self.g * self.L_r / self.wheelbase
+    def balanced_axle_loads(self) -> tuple[float, float]:
+        """Axle loads at rest that balance the moments about the CG: M g L_r / L, M g L_f / L.
 
-    @property
-    def F_zr0(self) -> float:
-        """Static rear axle load M g L_f / (L_f + L_r), paper Eq. (17)-(18)."""
-        return self.M * self.g * self.L_f / self.wheelbase
+        The 14-DoF plant stands on these; the planning model uses ``F_zf0``, ``F_zr0`` in the
+        static terms of paper Eq. (15)-(18).
+        """
+        weight = self.M * self.g
+        return weight * self.L_r / self.wheelbase, weight * self.L_f / self.wheelbase
 
     @property
     def delta_max(self) -> float:

@@ -3,8 +3,8 @@
 Zero-slip convention (used by the planning model and the plant alike): the horizontal and
 vertical shifts S_H and S_V of the magic formula are dropped, so F_y(alpha = 0) = 0 exactly and a
 straight run stays straight. With them the curve would give about -270 N at zero slip
-(docs/vehicle.md, "Parameters"); the authors' simulation code removes that offset too. The sign
-convention makes F_y oppose alpha (cornering stiffness PKY1 < 0).
+(docs/vehicle.md, "Where the model departs from the authors' code"). The sign convention makes
+F_y oppose alpha (cornering stiffness PKY1 < 0).
 """
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ def test_steady_yaw_rate_gain_matches_the_linear_bicycle_model(plant):
     v = plant.params.vehicle
     stiffness = [
         -v.tire.PKY1 * v.tire.FZ0 * math.sin(2 * math.atan(F / (v.tire.PKY2 * v.tire.FZ0)))
-        for F in (v.F_zf0, v.F_zr0)
+        for F in v.balanced_axle_loads()  # the plant stands on these
     ]
     L = v.L_f + v.L_r
     K_us = v.M / L * (v.L_r / stiffness[0] - v.L_f / stiffness[1])
@@ -108,7 +108,7 @@ def test_a_wheel_lifts_off_past_the_rollover_limit(plant):
     assert np.all(np.isfinite(rec.x))
     # The lift-off limit of Eq. (23) with F_z,threshold = 0 in steady cornering.
     v = plant.params.vehicle
-    assert rec.a_y[np.argmin(rear_left)] > 0.8 * (v.F_zr0 / 2) / v.K_zyr
+    assert rec.a_y[np.argmin(rear_left)] > 0.8 * (v.balanced_axle_loads()[1] / 2) / v.K_zyr
 
 
 def test_rolling_over_is_reported_and_the_state_stays_bounded(plant):

@@ -95,7 +95,8 @@ def test_a_truck_past_the_target_aims_back_at_it():
 
 
 def test_the_processor_gets_the_numbers_of_the_truck_it_plans_for() -> None:
-    v = replace(VehicleParams(), M=3200.0, J_max=4.0)
+    weight = 3200.0 * 9.81
+    v = replace(VehicleParams(), M=3200.0, F_zf0=0.52 * weight, F_zr0=0.48 * weight, J_max=4.0)
     s = vehicle_region_settings(RegionSettings(), v)
     assert (s.F_zr0, s.K_zx, s.K_zyr, s.brake_jerk) == (v.F_zr0, v.K_zx, v.K_zyr, 4.0)
     assert s.F_zr0 != RegionSettings().F_zr0  # heavier: more rear load

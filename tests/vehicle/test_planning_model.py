@@ -15,13 +15,20 @@ from agv_core.vehicle.tire import lateral_force
 P = VehicleParams()
 
 
-def test_static_loads_sum_to_weight_with_the_papers_split():
-    assert P.F_zf0 + P.F_zr0 == pytest.approx(2688.7 * 9.81, rel=1e-12)
-    # Eq. (15)-(18): the axle nearer the CG carries more, in the ratio L_r : L_f.
-    assert P.F_zf0 / P.F_zr0 == pytest.approx(1.7245 / 1.5775, rel=1e-12)
-    # the published table: 13680 N front and 12696 N rear.
-    assert P.F_zf0 == pytest.approx(13680, rel=0.01)
-    assert P.F_zr0 == pytest.approx(12696, rel=0.01)
+def test_static_loads_are_the_published_ones_and_sum_to_the_weight():
+    assert (P.F_zf0, P.F_zr0) == (13680.0, 12696.0)  # the authors' parameter table
+    assert P.F_zf0 + P.F_zr0 == pytest.approx(2688.7 * 9.81, rel=1e-5)
+
+
+def test_balanced_loads_split_the_weight_in_the_ratio_of_the_axle_distances():
+    front, rear = P.balanced_axle_loads()
+    assert front + rear == pytest.approx(2688.7 * 9.81, rel=1e-12)
+    assert front * 1.5775 == pytest.approx(rear * 1.7245, rel=1e-12)  # no moment about the CG
+
+
+def test_static_loads_that_miss_the_weight_are_refused():
+    with pytest.raises(ValueError, match=r"F_zf0 \+ F_zr0 .* must equal M g"):
+        replace(P, M=3200.0)
 
 
 def test_model_tire_loads_at_rest_are_the_static_ones():
