@@ -5,6 +5,10 @@ speed error around a feed-forward acceleration, mapped to throttle or brake thro
 acceleration envelope of paper Eq. (24)-(25): full throttle gives about a_x,max(U), full brake
 about a_x,min(U), no pedal the coasting deceleration. The constant-speed baseline uses the same
 loop with a fixed speed and no feed-forward (``cruise``).
+
+A reference that asks for rest (U below ``U_REST_REF``, no acceleration) is held with the full
+brake once the truck is slower than ``U_HOLD``: the powertrain creeps at idle (the torque
+converter drives the wheels with no throttle), so a PI loop alone would leave the truck crawling.
 """
 
 from __future__ import annotations
@@ -17,6 +21,10 @@ from agv_core.checks import require_finite, require_positive
 from agv_core.plant.plant import PlantInputs, PlantState
 from agv_core.vehicle.envelope import a_x_max, a_x_min
 from agv_core.vehicle.params import VehicleParams
+
+
+U_REST_REF = 0.1  # [m/s]: a reference speed this low means "stop here"
+U_HOLD = 0.5  # [m/s]: below it a stop is finished with the full brake, and held
 
 
 @dataclass(frozen=True)
@@ -87,6 +95,9 @@ class Driver:
     def _inputs(
         self, delta_f: float, U_ref: float, a_ff: float, state: PlantState, dt: float
     ) -> PlantInputs:
+        if U_ref < U_REST_REF and a_ff <= 0.0 and state.u < U_HOLD:
+            self._integral = 0.0
+            return PlantInputs(steer=float(delta_f), throttle=0.0, brake=1.0)
         error = U_ref - state.u
         g = self.gains
         self._integral = float(

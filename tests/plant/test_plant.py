@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from agv_core.plant import experiments as ex
-from agv_core.plant.driver import Driver
+from agv_core.plant.driver import Driver, constant_reference
 from agv_core.plant.model import IDX
 from agv_core.plant.params import PlantParams, SuspensionParams
 from agv_core.plant.plant import Plant, PlantInputs
@@ -163,6 +163,24 @@ def test_cruise_holds_speed_through_a_slalom(plant):
         plant, lambda s: driver.cruise(20.0, math.radians(2.0) * math.sin(0.8 * s.t), s, 0.02), 25.0
     )
     assert np.max(np.abs(rec.u - 20.0)) < 0.5
+
+
+def test_the_powertrain_creeps_at_idle_with_no_pedal(plant):
+    plant.reset(0.0, 0.0, 0.0, 0.0)
+    rec = ex.run(plant, lambda _s: PlantInputs(), 10.0)
+    assert rec.u[-1] > 0.3  # the torque converter drives the wheels at idle
+
+
+@pytest.mark.parametrize("U0", [0.6, 3.0])
+def test_a_reference_at_rest_brings_the_truck_to_rest_and_holds_it(plant, U0):
+    plant.reset(0.0, 0.0, 0.0, U0)
+    driver = Driver()
+    rest = constant_reference(0.0, 1.0, 0.0, 0.01)  # a braking plan past its stop (U_min)
+    rec = ex.run(plant, lambda s: driver.follow(rest, s.t, s, 0.02), 15.0)
+    held = rec.t > 5.0
+    assert np.all(np.abs(rec.u[held]) <= 0.01)  # the brake's tanh(omega / 0.5) lets 1 cm/s by
+    moved = np.hypot(*(rec.x[held][-1, :2] - rec.x[held][0, :2]))
+    assert moved < 0.15
 
 
 @pytest.mark.parametrize(
