@@ -22,7 +22,6 @@ from agv_core.plant.plant import PlantInputs, PlantState
 from agv_core.vehicle.envelope import a_x_max, a_x_min
 from agv_core.vehicle.params import VehicleParams
 
-
 U_REST_REF = 0.1  # [m/s]: a reference speed this low means "stop here"
 U_HOLD = 0.5  # [m/s]: below it a stop is finished with the full brake, and held
 
