@@ -29,8 +29,8 @@ import numpy as np
 
 from agv_core.planning import PlannerSettings
 from agv_core.planning import budget as shipped
+from agv_core.planning.candidates import CAP_STATUSES
 from agv_core.planning.executor import SKIPPED
-from agv_core.planning.planner import CAP_STATUSES
 from agv_core.sim.closed_loop import Frame, Simulation
 from agv_core.sim.scenario import load
 

@@ -16,9 +16,9 @@ import casadi as ca
 import numpy as np
 
 from agv_core.planning.halfplanes import SafeRegionTest
-from agv_core.planning.plan import PlanningState, Trajectory
+from agv_core.planning.plan import Candidate, Plan, PlanningState, Trajectory
 from agv_core.planning.settings import PlannerSettings
-from agv_core.planning.solution import trajectory_from_states
+from agv_core.planning.solution import commands_from, trajectory_from_states
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import N_CONTROL, N_STATE, rhs
@@ -121,9 +121,17 @@ def braking_trajectory(
     along = None if path is None else (_distance(path), path.x, path.y)
     travelled = 0.0
     xi = np.array(
-        [state.x, state.y, state.psi, state.U_carry, state.V, state.r, state.delta_f_carry,
-         state.a_x_carry]
-    )  # fmt: skip
+        [
+            state.x,
+            state.y,
+            state.psi,
+            state.U_carry,
+            state.V,
+            state.r,
+            state.delta_f_carry,
+            state.a_x_carry,
+        ]
+    )
     n = max(int(np.ceil(duration / dt)), 1)
     step = _rk4_step(p, dt)
     out = np.empty((8, n + 1))
@@ -166,3 +174,46 @@ def straight_braking(
             return trajectory
         tried.append(trajectory)
     return max(tried, key=rear_load)  # the first of the most loaded
+
+
+def fallback_plan(
+    candidates: tuple[Candidate, ...],
+    previous: Plan | None,
+    state: PlanningState,
+    elapsed: float,
+    safe: SafeRegionTest,
+    p: VehicleParams,
+    settings: PlannerSettings,
+) -> Plan:
+    """The plan when no candidate succeeded, ``elapsed`` seconds after the ``previous`` one:
+    its rest, else braking along its path, else braking straight (in this order, see above)."""
+    t_exec = settings.t_exec
+    if previous is not None and not previous.is_fallback:
+        rest = reusable_rest(previous.trajectory, elapsed, t_exec, safe)
+        if rest is not None:
+            reason = "no candidate succeeded: reusing the rest of the previous plan"
+            return _fallback(candidates, rest, t_exec, reason)
+    if previous is not None and previous.trajectory.T_p > elapsed:
+        path = previous.trajectory.after(elapsed)
+        duration = braking_time(state, p, settings, PATH_BRAKING)
+        along = braking_trajectory(state, p, duration, path=path)
+        loaded = rear_load(along) >= p.F_z_threshold
+        if loaded and bool(np.all(safe(along.x, along.y))):
+            reason = "no candidate succeeded: braking along the previous plan's path"
+            return _fallback(candidates, along, t_exec, reason)
+    braking = straight_braking(state, p, settings)
+    reason = "no candidate succeeded and the previous plan leaves the safe region: braking"
+    return _fallback(candidates, braking, t_exec, reason)
+
+
+def _fallback(
+    candidates: tuple[Candidate, ...], trajectory: Trajectory, t_exec: float, reason: str
+) -> Plan:
+    return Plan(
+        candidates=candidates,
+        chosen=None,
+        trajectory=trajectory,
+        commands=commands_from(trajectory, t_exec),
+        is_fallback=True,
+        reason=reason,
+    )

@@ -40,11 +40,19 @@ class PlanningState:
 
     @classmethod
     def first(
-        cls, x: float, y: float, psi: float, U: float, V: float = 0.0, r: float = 0.0,
+        cls,
+        x: float,
+        y: float,
+        psi: float,
+        U: float,
+        V: float = 0.0,
+        r: float = 0.0,
         delta_f: float = 0.0,
-    ) -> PlanningState:  # fmt: skip
+    ) -> PlanningState:
         """The first step: no previous plan, carry the measured U, a_x = 0 and delta_f."""
-        return cls(x, y, psi, U, V, r, U, 0.0, delta_f)
+        return cls(
+            x=x, y=y, psi=psi, U=U, V=V, r=r, U_carry=U, a_x_carry=0.0, delta_f_carry=delta_f
+        )
 
     @classmethod
     def measured(
@@ -52,15 +60,23 @@ class PlanningState:
     ) -> PlanningState:
         """A later step: measurements plus the previous plan's U, a_x, delta_f at t_exec."""
         U_c, a_c, d_c = previous.carry_over()
-        return cls(x, y, psi, U, V, r, U_c, a_c, d_c)
+        return cls(x=x, y=y, psi=psi, U=U, V=V, r=r, U_carry=U_c, a_x_carry=a_c, delta_f_carry=d_c)
 
     def xi0(self, origin: tuple[float, float], constant_speed: bool) -> np.ndarray:
         """[x, y, psi, U, V, r, delta_f, a_x] in the frame translated to ``origin``."""
         a_x = 0.0 if constant_speed else self.a_x_carry
         return np.array(
-            [self.x - origin[0], self.y - origin[1], self.psi, self.U_carry, self.V, self.r,
-             self.delta_f_carry, a_x]
-        )  # fmt: skip
+            [
+                self.x - origin[0],
+                self.y - origin[1],
+                self.psi,
+                self.U_carry,
+                self.V,
+                self.r,
+                self.delta_f_carry,
+                a_x,
+            ]
+        )
 
 
 @dataclass(frozen=True)

@@ -23,8 +23,15 @@ GOAL = Goal(0.0, 300.0, NORTH)
 
 
 def fake(cost: float, success: bool) -> Candidate:
-    return Candidate((0,), "Solve_Succeeded" if success else "Infeasible", success, cost, 0.0, 0,
-                     None)  # fmt: skip
+    return Candidate(
+        sequence=(0,),
+        status="Solve_Succeeded" if success else "Infeasible",
+        success=success,
+        cost=cost,
+        solve_time_s=0.0,
+        iterations=0,
+        trajectory=None,
+    )
 
 
 def test_comparator_picks_the_lowest_successful_cost():
@@ -98,6 +105,34 @@ def test_a_sequence_that_cannot_be_posed_is_a_failed_candidate_not_an_exception(
     assert not plan.candidates[0].success and plan.candidates[0].status.startswith("Error")
     assert plan.is_fallback and plan.chosen is None
     assert "braking" in plan.reason
+
+
+DEGENERATE = {
+    "no sub-region": [],
+    "a NaN bound": [ConvexRegion.from_rows([(1.0, 0.0, np.nan), (-1.0, 0.0, 5.0)])],
+    "an infinite bound": [ConvexRegion.from_rows([(1.0, 0.0, np.inf), (-1.0, 0.0, 5.0)])],
+    "a bound that is no number": [
+        ConvexRegion(np.array([1.0]), np.array([0.0]), np.array(["far"]))
+    ],
+}
+
+
+@pytest.mark.parametrize("name", DEGENERATE)
+def test_a_degenerate_sequence_is_a_failed_candidate_beside_a_good_one(cache, name):
+    plan = Planner(TEST_SETTINGS, cache=cache).plan(
+        PlanningState.first(0.0, 0.0, NORTH, 20.0), [DEGENERATE[name], [corridor_north()]], GOAL
+    )
+    bad, good = plan.candidates
+    assert bad.status == "Error: sequence not posable" and not bad.success
+    assert good.success and plan.chosen == 1
+
+
+def test_a_sequence_of_things_that_are_not_regions_is_a_bug_that_raises(cache):
+    # Only what posing a real sequence can raise is a failed candidate; a caller's bug surfaces.
+    with pytest.raises(AttributeError):
+        Planner(TEST_SETTINGS, cache=cache).plan(
+            PlanningState.first(0.0, 0.0, NORTH, 20.0), [[(1.0, 0.0, 5.0)]], GOAL
+        )
 
 
 def test_a_failing_solve_is_a_failed_candidate_not_an_exception(cache):

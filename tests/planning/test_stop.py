@@ -5,8 +5,8 @@ offers")."""
 import numpy as np
 
 from agv_core.planning import ConvexRegion, Goal, Planner, PlanningState
+from agv_core.planning.candidates import far_lines
 from agv_core.planning.ocp import IU, IY, stop_distance
-from agv_core.planning.planner import far_lines
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from tests.planning.conftest import NORTH, TEST_SETTINGS
