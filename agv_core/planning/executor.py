@@ -1,9 +1,10 @@
 """Running IPOPT solves: in this process, or spread over persistent worker processes.
 
-A ``SolveJob`` is everything one OCP solve needs (solver key and numeric arguments); running it
-never raises. Jobs run in order under a step budget (``agv_core.planning.budget``): a job whose
-cap does not fit what is left is skipped. With the work budget the parallel executor keeps
-exactly the results a serial run would keep, so the plan does not depend on the number of
+A ``SolveJob`` is everything one OCP solve needs (solver key and numeric arguments); a failed
+solve is a result, not an exception (``SOLVE_ERRORS``), and a bug in a worker is raised in the
+parent (``WorkerError``). Jobs run in order under a step budget (``agv_core.planning.budget``):
+a job whose cap does not fit what is left is skipped. With the work budget the parallel executor
+keeps exactly the results a serial run would keep, so the plan does not depend on the number of
 workers. Threads would not help: IPOPT serialises its MUMPS calls behind a global lock,
 so the parallel executor uses processes, each with its own solver cache.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
+import traceback
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +25,14 @@ from agv_core.planning.solver_cache import SolverCache, SolverKey
 from agv_core.vehicle.params import VehicleParams
 
 SKIPPED = "Skipped_Step_Time_Cap"
+SOLVE_ERRORS = (RuntimeError, OSError)
+"""What building and running a solver raises when the solve, not the code, fails: RuntimeError
+from CasADi (nlpsol construction, an evaluation error, arguments of the wrong size) and OSError
+from the compiled-library folder (codegen)."""
+
+
+class WorkerError(Exception):
+    """An exception in a worker process, raised again in the parent (the worker stays up)."""
 
 
 @dataclass(frozen=True)
@@ -45,8 +55,8 @@ class SolveResult:
 
 
 def run_job(cache: SolverCache, job: SolveJob) -> SolveResult:
-    """Solve one OCP; an exception becomes a result with status "Error: ...", a Ctrl-C during
-    the solve a KeyboardInterrupt."""
+    """Solve one OCP; a ``SOLVE_ERRORS`` exception becomes a result with status "Error: ...",
+    a Ctrl-C during the solve a KeyboardInterrupt; anything else is a bug and raises."""
     builds = cache.builds
     t0 = time.perf_counter()
     try:
@@ -68,7 +78,7 @@ def run_job(cache: SolverCache, job: SolveJob) -> SolveResult:
             cache.builds - builds,
             np.asarray(out["g"]).ravel(),
         )
-    except Exception as error:  # a failed solve must never stop the loop
+    except SOLVE_ERRORS as error:  # a failed solve must never stop the loop
         return SolveResult(f"Error: {error}", 0, time.perf_counter() - t0, built=0)
 
 
@@ -136,13 +146,30 @@ def _worker(vehicle: VehicleParams, conn: Any) -> None:
         message = conn.recv()
         if message is None:
             return
-        if message[0] == "build":
-            before = cache.builds
-            for key in message[1]:
-                cache.solver(key)
-            conn.send(cache.builds - before)
-        else:
-            conn.send(_run_within(cache, *message[1:]))
+        try:
+            answer = _answer(cache, message)
+        except Exception:  # a bug: the parent raises it, this worker must not die with it
+            answer = WorkerError(traceback.format_exc())
+        conn.send(answer)
+
+
+def _answer(cache: SolverCache, message: tuple) -> Any:
+    """How many solvers a "build" message built, or the results of a "solve" message."""
+    if message[0] == "build":
+        before = cache.builds
+        for key in message[1]:
+            cache.solver(key)
+        return cache.builds - before
+    return _run_within(cache, *message[1:])
+
+
+def _received(answers: list[Any]) -> list[Any]:
+    """The workers' answers; the first ``WorkerError`` among them raised (after every worker
+    answered, so the pipes stay in step)."""
+    for answer in answers:
+        if isinstance(answer, WorkerError):
+            raise answer
+    return answers
 
 
 class ProcessExecutor:
@@ -165,9 +192,9 @@ class ProcessExecutor:
         for conn, share in zip(self._conns, shares, strict=True):
             if share:
                 conn.send(("solve", share, budget))
-        answers = [
-            conn.recv() if share else [] for conn, share in zip(self._conns, shares, strict=True)
-        ]
+        answers = _received(
+            [conn.recv() if share else [] for conn, share in zip(self._conns, shares, strict=True)]
+        )
         results: list[SolveResult] = [_skipped()] * len(jobs)
         for i, answer in enumerate(answers):
             for k, result in enumerate(answer):
@@ -178,7 +205,7 @@ class ProcessExecutor:
         """Build the solvers of ``keys`` in every worker; returns how many were new in all."""
         for conn in self._conns:
             conn.send(("build", keys))
-        return sum(conn.recv() for conn in self._conns)
+        return sum(_received([conn.recv() for conn in self._conns]))
 
     def close(self) -> None:
         for conn in self._conns:
