@@ -66,7 +66,7 @@ NORTH = np.pi / 2
 HALF_WIDTH, THICKNESS, GAP, MARGIN = 45.0, 4.0, 14.0, 1.6
 WALLS = ((110.0, (-18.0, 16.0)), (230.0, (-26.0, 8.0)), (350.0, (-4.0, 30.0)),
          (470.0, (-12.0, 20.0)))  # fmt: skip
-GATES_START, GATES_GOAL = (0.0, 0.0, NORTH, 20.0), Goal(0.0, 600.0, NORTH)
+GATES_START, GATES_GOAL = (0.0, 0.0, NORTH, 20.0), Goal(0.0, 600.0, approach_deg=90.0)
 
 Sequences = tuple[list[list], list[tuple[int, ...]], Callable]
 
@@ -109,7 +109,7 @@ def lidar_field(name: str, obstacles: list[Polygon], lidar: LidarParams, start, 
 def paper_s1() -> Field:
     sc = load(ROOT / "assets" / "scenarios" / "paper_s1.toml")
     start = (sc.start.x, sc.start.y, sc.start.psi, sc.start.speed)
-    goal = Goal(sc.goal.x, sc.goal.y, sc.goal.phi_g)
+    goal = sc.goal
     return lidar_field("paper_s1", list(sc.world().obstacles), sc.lidar, start, goal)
 
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import KW_ONLY, dataclass, field
 
 import numpy as np
 
@@ -11,11 +12,23 @@ TRAJECTORY_FIELDS = ("x", "y", "psi", "U", "V", "r", "delta_f", "a_x")
 
 @dataclass(frozen=True)
 class Goal:
-    """Target position [m] (world) and approach direction phi_g [rad] (paper Eq. 30)."""
+    """The target [m] (world), the direction it is to be passed in and the reach radius.
+
+    ``approach_deg`` is the approach direction phi_g of paper Eq. (30) in degrees, as scenario
+    files write it (``phi_g`` is the same in radians); ``tolerance`` [m] is how close a run
+    must come to the target to have reached it (the simulation's test, not the planner's).
+    Both are keyword-only, so an angle in radians cannot pass for one in degrees.
+    """
 
     x: float
     y: float
-    phi_g: float = np.pi / 2
+    _: KW_ONLY
+    approach_deg: float = 90.0
+    tolerance: float = 5.0
+
+    @property
+    def phi_g(self) -> float:
+        return math.radians(self.approach_deg)
 
 
 @dataclass(frozen=True)

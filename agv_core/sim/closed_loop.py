@@ -228,9 +228,9 @@ class Simulation:
         along = np.array([math.cos(g.phi_g), math.sin(g.phi_g)])
         distance = float(np.hypot(*to_goal))
         if to_goal @ along <= 0.0 or distance < 1e-6:
-            return Goal(g.x, g.y, g.phi_g)
+            return g
         ahead = self.planner.settings.R_lidar * to_goal / distance
-        return Goal(g.x + ahead[0], g.y + ahead[1], g.phi_g)
+        return replace(g, x=g.x + ahead[0], y=g.y + ahead[1])
 
     # -- one cycle ---------------------------------------------------------------------------
     def cycle(self, on_step: Callable[[PlantState], None] | None = None) -> Frame:

@@ -179,7 +179,9 @@ def _check_overrides(s: FieldSpec) -> None:
         return
     if "mode" in dict(s.planner_overrides):
         raise FieldSpecError("planner_overrides", "mode: the sweep sets the mode of every run")
-    probe = Scenario("probe", Start(0.0, 0.0, 0.0, 1.0), Goal(100.0, 0.0, 0.0, 1.0))
+    probe = Scenario(
+        "probe", Start(0.0, 0.0, 0.0, 1.0), Goal(100.0, 0.0, approach_deg=0.0, tolerance=1.0)
+    )
     try:
         parse(dumps(replace(probe, planner=tuple(s.planner_overrides))), "probe")
     except (ScenarioError, TypeError, ValueError) as exc:
@@ -289,7 +291,9 @@ def _scenario(spec: FieldSpec, obstacles: tuple[Obstacle, ...]) -> Scenario:
     return Scenario(
         name=spec.name,
         start=Start(0.0, 0.0, 0.0, float(spec.start_speed)),
-        goal=Goal(float(spec.corridor_length), 0.0, 0.0, float(spec.goal_tolerance)),
+        goal=Goal(
+            float(spec.corridor_length), 0.0, approach_deg=0.0, tolerance=float(spec.goal_tolerance)
+        ),
         obstacles=obstacles,
         planner=_planner(spec),
         max_time=spec.time_limit,

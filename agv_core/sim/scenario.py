@@ -21,6 +21,7 @@ from shapely.geometry import Polygon
 
 from agv_core.codegen import CODEGEN_MODES
 from agv_core.planning.budget import BUDGETS
+from agv_core.planning.plan import Goal
 from agv_core.planning.settings import PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams
@@ -70,20 +71,6 @@ class Start:
     @property
     def psi(self) -> float:
         return math.radians(self.heading_deg)
-
-
-@dataclass(frozen=True)
-class Goal:
-    """The target, the direction phi_g it is to be passed in (paper Eq. 30), the reach radius."""
-
-    x: float
-    y: float
-    approach_deg: float = 90.0
-    tolerance: float = 5.0
-
-    @property
-    def phi_g(self) -> float:
-        return math.radians(self.approach_deg)
 
 
 @dataclass(frozen=True)
@@ -404,8 +391,8 @@ def _goal(g: _Reader) -> Goal:
     return Goal(
         g.number("x", bound=LIMITS.coordinate),
         g.number("y", bound=LIMITS.coordinate),
-        g.number("approach_deg", 90.0, bound=LIMITS.angle_deg),
-        g.number("tolerance", 5.0, bound=LIMITS.length, positive=True),
+        approach_deg=g.number("approach_deg", 90.0, bound=LIMITS.angle_deg),
+        tolerance=g.number("tolerance", 5.0, bound=LIMITS.length, positive=True),
     )
 
 

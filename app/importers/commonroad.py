@@ -462,7 +462,9 @@ def _goal(pp, network, start: Start, ref, psi: float, speed: float, t0: float, d
     else:
         approach = math.atan2(point.y - start.y, point.x - start.x)
         note += "; the approach direction is from the start to the goal (no goal orientation)"
-    goal = Goal(_r(point.x), _r(point.y), _r(math.degrees(approach)), _r(tolerance))
+    goal = Goal(
+        _r(point.x), _r(point.y), approach_deg=_r(math.degrees(approach)), tolerance=_r(tolerance)
+    )
     return goal, note, t_end
 
 

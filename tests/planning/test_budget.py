@@ -20,7 +20,7 @@ from agv_core.planning.executor import SKIPPED
 from agv_core.vehicle.params import VehicleParams
 from tests.planning.conftest import NORTH, corridor_north, l_shape
 
-GOAL = Goal(0.0, 300.0, NORTH)
+GOAL = Goal(0.0, 300.0, approach_deg=90.0)
 SHAPE = OCPShape(2, 2, 4, 8)
 
 
@@ -41,7 +41,9 @@ def test_a_capped_solve_stops_at_the_iterations_its_cap_allows(cache):
     # Braking into an L-shaped turn from 12 m/s takes IPOPT dozens of iterations from cold.
     settings = replace(PlannerSettings(), solve_time_cap=0.02, step_time_cap=1.0)
     plan = Planner(settings, cache=cache).plan(
-        PlanningState.first(0.0, 0.0, NORTH, 12.0), [list(l_shape())], Goal(150.0, 30.0, 0.0)
+        PlanningState.first(0.0, 0.0, NORTH, 12.0),
+        [list(l_shape())],
+        Goal(150.0, 30.0, approach_deg=0.0),
     )
     (candidate,) = plan.candidates
     n = candidate.solution.shape.n_variables

@@ -23,7 +23,9 @@ needs_compiler = pytest.mark.skipif(find_compiler() is None, reason="no C compil
 def plan_once(cache: SolverCache, codegen: str):
     planner = Planner(replace(SMALL, codegen=codegen), cache=cache)
     return planner.plan(
-        PlanningState.first(0.0, 0.0, NORTH, 15.0), [[corridor_north()]], Goal(0.0, 300.0, NORTH)
+        PlanningState.first(0.0, 0.0, NORTH, 15.0),
+        [[corridor_north()]],
+        Goal(0.0, 300.0, approach_deg=90.0),
     ).candidates[0]
 
 

@@ -33,7 +33,7 @@ def test_a_bug_in_a_worker_raises_in_the_parent_and_the_worker_stays_up():
         plan = Planner(TEST_SETTINGS, executor=executor).plan(
             PlanningState.first(0.0, 0.0, NORTH, 20.0),
             [[corridor_north()]],
-            Goal(0.0, 300.0, NORTH),
+            Goal(0.0, 300.0, approach_deg=90.0),
         )
     finally:
         executor.close()

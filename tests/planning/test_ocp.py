@@ -26,7 +26,7 @@ LOAD_TOLERANCE = 25.0  # [N]
 def plan_corridor(cache, settings=TEST_SETTINGS, U0=20.0):
     planner = Planner(settings, cache=cache)
     plan = planner.plan(PlanningState.first(0.0, 0.0, NORTH, U0), [[corridor_north()]],
-                        Goal(0.0, 300.0, NORTH))  # fmt: skip
+                        Goal(0.0, 300.0, approach_deg=90.0))  # fmt: skip
     return plan.candidates[0]
 
 
@@ -77,7 +77,7 @@ def test_constant_speed_mode_keeps_u_constant_and_steers_only(cache):
     settings = replace(TEST_SETTINGS, mode="constant", U_threshold=10.0)
     planner = Planner(settings, cache=cache)
     plan = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 12.0), [list(l_shape(60.0))],
-                        Goal(150.0, 40.0, 0.0))  # fmt: skip
+                        Goal(150.0, 40.0, approach_deg=0.0))  # fmt: skip
     c = plan.candidates[0]
     assert c.success, c.status
     X = fine(c.solution, 0.0, c.solution.T_p)
@@ -97,7 +97,9 @@ def test_l_shaped_corridor_stays_in_each_phase_region_with_rear_loads_above_thre
     settings = replace(TEST_SETTINGS, intervals=intervals, degree=degree,
                        weights=Weights(w_I1=0.0))  # fmt: skip
     plan = Planner(settings, cache=cache).plan(
-        PlanningState.first(0.0, 0.0, NORTH, 12.0), [[north, east]], Goal(150.0, 30.0, 0.0)
+        PlanningState.first(0.0, 0.0, NORTH, 12.0),
+        [[north, east]],
+        Goal(150.0, 30.0, approach_deg=0.0),
     )
     c = plan.candidates[0]
     assert c.success, c.status
@@ -122,7 +124,9 @@ def test_l_shaped_corridor_stays_in_each_phase_region_with_rear_loads_above_thre
 def test_the_i1_penalty_keeps_rear_loads_away_from_the_threshold(cache):
     north, east = l_shape(40.0)
     plan = Planner(TEST_SETTINGS, cache=cache).plan(
-        PlanningState.first(0.0, 0.0, NORTH, 12.0), [[north, east]], Goal(150.0, 30.0, 0.0)
+        PlanningState.first(0.0, 0.0, NORTH, 12.0),
+        [[north, east]],
+        Goal(150.0, 30.0, approach_deg=0.0),
     )
     c = plan.candidates[0]
     assert c.success

@@ -19,7 +19,7 @@ from agv_core.planning import (
 )
 from tests.planning.conftest import NORTH, TEST_SETTINGS, corridor_north
 
-GOAL = Goal(0.0, 300.0, NORTH)
+GOAL = Goal(0.0, 300.0, approach_deg=90.0)
 
 
 def fake(cost: float, success: bool) -> Candidate:
@@ -32,6 +32,13 @@ def fake(cost: float, success: bool) -> Candidate:
         iterations=0,
         trajectory=None,
     )
+
+
+def test_a_goal_takes_its_approach_in_degrees_and_by_keyword_only():
+    assert Goal(0.0, 1.0, approach_deg=90.0).phi_g == pytest.approx(math.pi / 2)
+    assert Goal(0.0, 1.0, approach_deg=-45.0).phi_g == pytest.approx(-math.pi / 4)
+    with pytest.raises(TypeError):
+        Goal(0.0, 1.0, math.pi / 2)  # type: ignore[misc]
 
 
 def test_comparator_picks_the_lowest_successful_cost():
@@ -231,7 +238,7 @@ def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache):
 def _turning_first_plan(planner: Planner):
     """A solved plan that bears right, gently, towards a goal ahead and to the east."""
     wide = ConvexRegion.from_rows([(1, 0, 200.0), (-1, 0, 200.0), (0, 1, 200.0), (0, -1, 10.0)])
-    goal = Goal(40.0, 200.0, NORTH)
+    goal = Goal(40.0, 200.0, approach_deg=90.0)
     first = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 15.0), [[wide]], goal)
     assert not first.is_fallback and first.trajectory.x[-1] > 5.0
     return first, goal
@@ -286,7 +293,7 @@ def test_a_cold_plan_with_the_goal_in_range_converges(cache):
     # The cold guess ends on the goal, where psi_frg (Eq. 28) = atan2(0, 0) has no derivative:
     # IPOPT must still start from finite numbers and converge.
     planner = Planner(TEST_SETTINGS, cache=cache)
-    near = Goal(0.0, 60.0, NORTH)
+    near = Goal(0.0, 60.0, approach_deg=90.0)
     plan = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 15.0), [[corridor_north()]], near)
     best = plan.candidates[0]
     assert best.converged, best.status

@@ -31,9 +31,11 @@ def test_a_closed_sequence_ends_where_the_truck_can_stop_before_its_far_line(cac
     def end(closed: bool) -> tuple[float, float]:
         planner = Planner(TEST_SETTINGS, cache=cache)
         plan = planner.plan(
-            PlanningState.first(0.0, 0.0, NORTH, 15.0), [[wedge()]], Goal(0.0, 400.0, NORTH),
+            PlanningState.first(0.0, 0.0, NORTH, 15.0),
+            [[wedge()]],
+            Goal(0.0, 400.0, approach_deg=90.0),
             closed=[closed],
-        )  # fmt: skip
+        )
         c = plan.candidates[0]
         assert c.success, c.status
         X = c.solution.nodes.X
