@@ -14,22 +14,23 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np
-from solve_time import FIELDS, VEHICLE, drive
+from solve_time import FIELDS, REGIONS, VEHICLE, drive
 
 from agv_core.planning import Planner, PlannerSettings, PlanningState, union_test
-from agv_core.regions import RegionSettings, process
+from agv_core.regions import process
 
 
 def check(seeds: list[int]) -> dict[str, dict[str, float]]:
     planner = Planner(PlannerSettings(), VEHICLE)
     planner.warm_up()
     long = Planner(PlannerSettings(solve_time_cap=5.0, step_time_cap=30.0), VEHICLE)
-    circles, reach = RegionSettings(reach_test=False), RegionSettings()
+    circles, reach = replace(REGIONS, reach_test=False), REGIONS
     out = {}
     for name in ("paper_s1", "gates"):
         field = FIELDS[name]()

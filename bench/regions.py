@@ -19,9 +19,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agv_core.regions import RegionSettings, process
+from agv_core.regions import process
 from agv_core.sensing import LidarParams, ObstacleSet, scan
 from agv_core.sim.clutter import random_field
+from agv_core.sim.truck import vehicle_region_settings
+from agv_core.vehicle.params import VehicleParams
 
 
 def _fields(n: int, seed: int) -> list[tuple[tuple[float, float, float], ObstacleSet]]:
@@ -50,7 +52,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
-    params, settings = LidarParams(), RegionSettings()
+    params, settings = LidarParams(), vehicle_region_settings(VehicleParams())
     fields = _fields(args.fields, args.seed)
     scan_t: list[float] = []
     proc_t: list[float] = []

@@ -54,10 +54,12 @@ from agv_core.planning.settings import default_ipopt_options
 from agv_core.regions import process
 from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan
 from agv_core.sim.scenario import load
+from agv_core.sim.truck import vehicle_region_settings
 from agv_core.vehicle.params import VehicleParams
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
+REGIONS = vehicle_region_settings(VEHICLE)
 GUESSES = ("shifted", "rephased", "polyline", "none")
 SOLVERS = ("ipopt",)
 NORTH = np.pi / 2
@@ -98,7 +100,11 @@ def lidar_field(name: str, obstacles: list[Polygon], lidar: LidarParams, start, 
 
     def regions_at(state: PlanningState) -> Sequences:
         region = process(
-            scan_at(state), goal=(goal.x, goal.y), speed=max(state.U, 0.0), accel=state.a_x_carry
+            scan_at(state),
+            REGIONS,
+            goal=(goal.x, goal.y),
+            speed=max(state.U, 0.0),
+            accel=state.a_x_carry,
         )
         sequences = [[region.sub_regions[i] for i in q.indices] for q in region.sequences]
         return sequences, [q.indices for q in region.sequences], union_test(region.sub_regions)

@@ -19,8 +19,10 @@ import shapely.ops
 from matplotlib.patches import Polygon as PolygonPatch
 from shapely.geometry import LineString, Point, Polygon
 
-from agv_core.regions import RegionSettings, SafeRegion, process
+from agv_core.regions import SafeRegion, process
 from agv_core.sensing import box, circle, polygon, scan
+from agv_core.sim.truck import vehicle_region_settings
+from agv_core.vehicle.params import VehicleParams
 
 SEQUENCE_COLOURS = ("tab:red", "tab:purple", "tab:brown")
 
@@ -143,7 +145,7 @@ FIELDS = {"three": (field_three_obstacles, 20.0), "cluttered": (field_cluttered,
 def plot_field(name: str, outdir: Path) -> Path:
     make, speed = FIELDS[name]
     obstacles, pose, goal = make()
-    settings = RegionSettings()
+    settings = vehicle_region_settings(VehicleParams())
     s = scan(pose, obstacles)
     region = process(s, settings, goal=goal, speed=speed)
     fig, ax = plt.subplots(figsize=(9, 7.5), dpi=130)

@@ -272,7 +272,7 @@ def _world_rings(
 
 def process(
     scan: Scan,
-    settings: RegionSettings | None = None,
+    settings: RegionSettings,
     goal: Sequence[float] | None = None,
     speed: float = 20.0,
     accel: float = 0.0,
@@ -287,7 +287,6 @@ def process(
     """
     if not isinstance(scan, Scan):
         raise ValueError(f"scan: expected a Scan, got {type(scan).__name__}")
-    settings = settings or RegionSettings()
     radius = settings.turning_radius(speed)
     if not np.isfinite(accel):
         raise ValueError(f"accel: must be a finite number, got {accel}")

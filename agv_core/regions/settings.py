@@ -1,7 +1,8 @@
 """Settings of the LIDAR data processor (paper section 2), with the truck numbers it needs.
 
-The vehicle numbers are copied here on purpose (HMMWV-like truck, docs/vehicle.md, "Parameters") so
-that this package does not depend on ``agv_core.vehicle``.
+The truck's numbers are fields without defaults: this package neither depends on
+``agv_core.vehicle`` nor keeps a copy of them. ``agv_core.sim.truck.vehicle_region_settings``
+fills them in from a ``VehicleParams``.
 """
 
 from __future__ import annotations
@@ -19,14 +20,16 @@ __all__ = ["RegionSettings"]
 class RegionSettings:
     """Line simplification, safety margin, partition and sequence settings.
 
-    Truck (docs/vehicle.md, "Parameters"): ``truck_width``, ``truck_length`` (m; the length is not
-    used here), ``wheelbase`` L and steering limit ``delta_max_deg``; the static rear axle load
-    ``F_zr0``, the tyre lift-off threshold ``F_z_threshold`` (N) and the rear lateral and
-    longitudinal load transfer coefficients ``K_zyr``, ``K_zx`` (N per m/s^2) give the lift-off
-    lateral acceleration (lower when braking).
+    Truck (required, no defaults; docs/vehicle.md, "Parameters"): ``truck_width``,
+    ``truck_length`` (m; the length is not used here), ``wheelbase`` L and steering limit
+    ``delta_max_deg``; the static rear axle load ``F_zr0``, the tyre lift-off threshold
+    ``F_z_threshold`` (N) and the rear lateral and longitudinal load transfer coefficients
+    ``K_zyr``, ``K_zx`` (N per m/s^2) give the lift-off lateral acceleration (lower when
+    braking); ``brake_decel`` (m/s^2, the largest deceleration of the planner's envelope, Eq. 9)
+    and ``brake_jerk`` (m/s^3, Eq. 10) bound the braking turns of the reach test.
 
-    Processor: ``margin_buffer`` (m) is added to half the width: margin = 1.1 + 0.5 = 1.6 m by
-    default; the planner treats the truck as a point, so sub-regions keep this far from the
+    Processor: ``margin_buffer`` (m) is added to half the width: margin = 1.1 + 0.5 = 1.6 m for
+    the default truck; the planner treats the truck as a point, so sub-regions keep this far from the
     scanned obstacles and their shadow edges; the buffer absorbs tracking error.
     ``simplify_tol`` (m) is the Douglas-Peucker tolerance (added to the erosion distance).
     A jump between returns over max(``jump_threshold``, ``jump_factor`` r sin(eps)) starts a new
@@ -38,18 +41,20 @@ class RegionSettings:
     at most ``max_sequences`` sequences are returned. An opening that none of ``brake_levels``
     braking turns reaches through the sub-regions leading to it, leaving them by at most
     ``reach_tol`` (m), is infeasible too (``feasibility``; ``reach_test`` False leaves only the
-    turning-circle test). The levels run from no braking to ``brake_decel`` (m/s^2, the largest
-    deceleration of the planner's envelope, Eq. 9), built up at ``brake_jerk`` (m/s^3, Eq. 10).
+    turning-circle test). The levels run from no braking to ``brake_decel``, built up at
+    ``brake_jerk``.
     """
 
-    truck_width: float = 2.2
-    truck_length: float = 4.6
-    wheelbase: float = 3.302
-    delta_max_deg: float = 30.0
-    F_zr0: float = 12696.0
-    F_z_threshold: float = 1000.0
-    K_zyr: float = 1076.0
-    K_zx: float = 806.0
+    truck_width: float
+    truck_length: float
+    wheelbase: float
+    delta_max_deg: float
+    F_zr0: float
+    F_z_threshold: float
+    K_zyr: float
+    K_zx: float
+    brake_decel: float
+    brake_jerk: float
     margin_buffer: float = 0.5
     simplify_tol: float = 0.15
     jump_threshold: float = 0.5
@@ -61,8 +66,6 @@ class RegionSettings:
     min_opening_width: float = 2.0
     max_sequences: int = 3
     reach_test: bool = True
-    brake_decel: float = 4.75
-    brake_jerk: float = 5.0
     brake_levels: int = 4
     reach_tol: float = 0.3
 

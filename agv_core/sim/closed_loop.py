@@ -31,9 +31,9 @@ from agv_core.regions.types import RegionSequence, SafeRegion, SubRegion
 from agv_core.sensing.lidar import ObstacleSet, Scan, scan
 from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
+from agv_core.sim.truck import vehicle_region_settings
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.driver import Driver, Reference
-from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.plant import Plant, PlantInputs, PlantState
 from agv_core.vehicle.plant_params import PlantParams
@@ -45,26 +45,6 @@ POCKET_DEPTH_TOL = 5.0  # [m]: closed sub-regions this close to the deepest coun
 
 
 _CACHES: dict[VehicleParams, SolverCache] = {}
-
-
-def vehicle_region_settings(settings: RegionSettings, v: VehicleParams) -> RegionSettings:
-    """The processor's copy of the truck's numbers, taken from the vehicle the loop drives:
-    the braking turns of the reach test brake at most as hard as the envelope (Eq. 9) allows
-    at any speed up to U_max, built up at the jerk limit (Eq. 10)."""
-    speeds = np.linspace(0.0, v.U_max, 200)
-    return replace(
-        settings,
-        truck_width=v.width,
-        truck_length=v.length,
-        wheelbase=v.wheelbase,
-        delta_max_deg=v.delta_max_deg,
-        F_zr0=v.F_zr0,
-        F_z_threshold=v.F_z_threshold,
-        K_zyr=v.K_zyr,
-        K_zx=v.K_zx,
-        brake_decel=float(np.max(-a_x_min(speeds, v.envelope))),
-        brake_jerk=v.J_max,
-    )
 
 
 def _nowhere(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -169,8 +149,8 @@ class Simulation:
         self.vehicle = self.plant.params.vehicle
         self.planner = Planner(settings, self.vehicle, cache=shared_cache(self.vehicle))
         self.planner.warm_up()
-        self.region_settings = vehicle_region_settings(
-            scenario.region_settings(region_settings), self.vehicle
+        self.region_settings = scenario.region_settings(
+            vehicle_region_settings(self.vehicle, region_settings)
         )
         self.driver = Driver(self.vehicle)
         self.world = scenario.world()

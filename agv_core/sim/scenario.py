@@ -27,6 +27,7 @@ from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams
 from agv_core.sensing.obstacles import circle, polygon
 from agv_core.sim.limits import INTEGER_LIMITS, LIMITS, TIME_LIMITS
+from agv_core.sim.truck import vehicle_region_settings
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.params import VehicleParams
 
@@ -137,7 +138,9 @@ class Scenario:
         return self.world().colliding(footprint(s.x, s.y, s.psi, VehicleParams()))
 
     def region_settings(self, base: RegionSettings | None = None) -> RegionSettings:
-        base = base or RegionSettings()
+        """The processor's settings with this scenario's overrides: on ``base``, by default
+        those of the ``VehicleParams()`` truck (``agv_core.sim.truck``)."""
+        base = base or vehicle_region_settings(VehicleParams())
         return replace(base, **{k: v for k, v in self.planner if k in REGION_KEYS})
 
 

@@ -1,18 +1,22 @@
 """Hand-made fields with answers known from geometry (paper section 2, Figs. 3-4)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from shapely.geometry import Point, Polygon
 
-from agv_core.regions import RegionSettings, SafeRegion, process
+from agv_core.regions import SafeRegion, process
 from agv_core.sensing import LidarParams, Scan, box, circle, scan
 from tests.regions.fields import arc_wall, local_angle, to_world
+from tests.regions.truck import SETTINGS
 
 POSE = (3520.0, -1270.0, 2.2)  # anywhere in the world, any heading
 
 
 def _region(local_obstacles: list[Polygon], pose=POSE, **kwargs) -> tuple[SafeRegion, list]:
     obstacles = to_world(local_obstacles, pose)
+    kwargs.setdefault("settings", SETTINGS)
     return process(scan(pose, obstacles), **kwargs), obstacles
 
 
@@ -96,7 +100,7 @@ def _turning_disks(pose, radius: float, scale: float) -> Polygon:
 def test_opening_beyond_the_turning_circle_is_infeasible_at_speed_only() -> None:
     # the only gap is 60..80 deg to the left, 30 m away
     walls = [arc_wall(30, 32, -100, 60), arc_wall(30, 32, 80, 100)]
-    settings = RegionSettings()
+    settings = SETTINGS
     fast, _ = _region(walls, speed=20.0)
     slow, _ = _region(walls, speed=5.0)
     r_fast, r_slow = settings.turning_radius(20.0), settings.turning_radius(5.0)
@@ -125,7 +129,7 @@ def test_an_opening_out_of_the_turning_circles_is_out_of_reach_behind_a_near_wal
     wall = box((25.0, 0.0), 2.0, 34.0)
     fast, _ = _region([wall], speed=20.0)
     slow, _ = _region([wall], speed=5.0)
-    covering = _turning_disks(POSE, RegionSettings().turning_radius(20.0), 1.0)
+    covering = _turning_disks(POSE, SETTINGS.turning_radius(20.0), 1.0)
     side = [i for i in fast.openings if 35.0 < abs(_opening_angle(fast, i)) < 40.0]
     assert side and all(Polygon(fast.sub_regions[i].vertices).difference(covering).area > 1.0
                         for i in side)  # fmt: skip
@@ -152,7 +156,7 @@ def test_max_sequences_caps_the_sequences() -> None:
     local = [circle((40, 40 * k), 4) for k in (-1.5, -0.5, 0.5, 1.5)]
     many, _ = _region(local, speed=3.0)
     assert len(many.sequences) == 3
-    one, _ = _region(local, speed=3.0, settings=RegionSettings(max_sequences=1))
+    one, _ = _region(local, speed=3.0, settings=replace(SETTINGS, max_sequences=1))
     assert one.sequences == many.sequences[:1]
     scores = [s.score for s in many.sequences]
     assert scores == sorted(scores, reverse=True)
@@ -161,21 +165,21 @@ def test_max_sequences_caps_the_sequences() -> None:
 def test_bad_inputs_are_refused_with_a_clear_message() -> None:
     s = scan(POSE, [])
     with pytest.raises(ValueError, match="goal"):
-        process(s, goal=(np.nan, 1.0))
+        process(s, SETTINGS, goal=(np.nan, 1.0))
     with pytest.raises(ValueError, match="speed"):
-        process(s, speed=np.nan)
+        process(s, SETTINGS, speed=np.nan)
     with pytest.raises(ValueError, match="Scan"):
-        process("not a scan")  # type: ignore[arg-type]
+        process("not a scan", SETTINGS)  # type: ignore[arg-type]
 
 
 def test_empty_scan_is_not_an_error() -> None:
     empty = Scan(1.0, 2.0, 0.5, np.empty(0), np.empty(0), np.empty(0, bool))
-    region = process(empty)
+    region = process(empty, SETTINGS)
     assert region.sub_regions == () and region.first is None and region.sequences == ()
 
 
 def test_full_circle_lidar_sees_behind() -> None:
-    region = process(scan(POSE, [], LidarParams(fov_deg=360.0)))
+    region = process(scan(POSE, [], LidarParams(fov_deg=360.0)), SETTINGS)
     behind = _ahead(POSE, 50.0, 180.0)
     assert any(Polygon(s.vertices).contains(behind) for s in region.sub_regions)
     assert region.sequences[0].indices == (region.first,)

@@ -23,6 +23,7 @@ from agv_core.sensing import Scan, scan
 from agv_core.sim.clutter import random_field
 from tests.regions.fields import arc_wall, knowable_area, to_world, visible_area
 from tests.regions.test_properties import MARGIN_TOL, check_in_range_seen_and_clear, scenes
+from tests.regions.truck import SETTINGS
 
 POSE = (120.0, -40.0, 0.7)
 
@@ -60,7 +61,7 @@ def _bench_like_field(seed: int) -> tuple:
     pose = (rng.uniform(-1e4, 1e4), rng.uniform(-1e4, 1e4), rng.uniform(-np.pi, np.pi))
     obstacles = random_field(seed, int(rng.integers(10, 21)), pose, clearance=10.0)
     s = scan(pose, obstacles)
-    return obstacles, s, process(s)
+    return obstacles, s, process(s, SETTINGS)
 
 
 def test_sub_regions_cover_80_percent_of_the_area_clear_of_the_obstacles_in_typical_fields() -> (
@@ -91,7 +92,7 @@ def test_no_processor_keeps_the_margin_and_covers_80_percent_clear_of_the_obstac
     short, long = _walls(2.0), _walls(100.0)
     s_short, s_long = scan(POSE, short), scan(POSE, long)
     np.testing.assert_array_equal(s_short.ranges, s_long.ranges)
-    region = process(s_short)
+    region = process(s_short, SETTINGS)
     check_in_range_seen_and_clear(region, s_long, long)
 
     view = _view(s_short, short)

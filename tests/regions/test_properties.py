@@ -19,6 +19,8 @@ Stated tolerances:
 - coverage: tests/regions/test_coverage.py.
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shapely
@@ -26,10 +28,11 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon, box
 
-from agv_core.regions import RegionSettings, SafeRegion, process
+from agv_core.regions import SafeRegion, process
 from agv_core.regions.margin import fov_wedge
 from agv_core.sensing import LidarParams, Scan, scan
 from agv_core.sim.clutter import random_field
+from tests.regions.truck import SETTINGS
 
 MARGIN_TOL = 0.05
 GEOMETRY_TOL = 1e-6
@@ -55,7 +58,7 @@ def scenes(
     speed = draw(st.floats(0.0, 30.0))
     goal = draw(st.none() | st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)))
     s = scan(pose, obstacles, params)
-    return pose, obstacles, s, process(s, RegionSettings(), goal=goal, speed=speed)
+    return pose, obstacles, s, process(s, SETTINGS, goal=goal, speed=speed)
 
 
 def _in_view(s: Scan) -> Polygon:
@@ -131,7 +134,7 @@ def check_in_range_seen_and_clear(region: SafeRegion, s: Scan, obstacles: list) 
 
 
 def check_sequences(region: SafeRegion) -> None:
-    assert len(region.sequences) <= RegionSettings().max_sequences
+    assert len(region.sequences) <= SETTINGS.max_sequences
     scores = [q.score for q in region.sequences]
     assert scores == sorted(scores, reverse=True)
     for seq in region.sequences:
@@ -178,8 +181,8 @@ def test_an_opening_is_feasible_exactly_when_it_leaves_the_turning_circles(scene
     """The turning-circle test alone decides exactly; the reach test only removes openings."""
     pose, _, s, region = scene
     radius = region.turning_radius
-    speed = float(np.sqrt(radius * RegionSettings().a_y_max))  # same circles
-    circles_only = process(s, RegionSettings(reach_test=False), speed=speed)
+    speed = float(np.sqrt(radius * SETTINGS.a_y_max))  # same circles
+    circles_only = process(s, replace(SETTINGS, reach_test=False), speed=speed)
     assert circles_only.turning_radius == pytest.approx(radius)
     inner, outer = _turning_disks(pose, radius, 1 - 1e-4), _turning_disks(pose, radius, 1 + 1e-4)
     for i in circles_only.openings:

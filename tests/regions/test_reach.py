@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from agv_core.regions import RegionSettings, process
+from agv_core.regions import process
 from agv_core.regions.feasibility import bounding, braking_speeds, turns_reach
 from agv_core.sensing import box, scan
-from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.loads import tire_loads
 from agv_core.vehicle.params import VehicleParams
 from tests.regions.fields import to_world
+from tests.regions.truck import SETTINGS
 
 POSE = (-610.0, 2270.0, -0.7)
 
@@ -42,28 +42,13 @@ def test_braking_speeds_follow_the_jerk_limited_ramp(speed: float, accel: float)
     assert np.all(np.diff(u[0]) <= 1e-12) or accel > 0.0
 
 
-def test_regions_copy_the_truck_and_its_limits() -> None:
-    s, v = RegionSettings(), VehicleParams()
-    assert (s.wheelbase, s.delta_max_deg, s.truck_width) == pytest.approx(
-        (v.wheelbase, v.delta_max_deg, v.width)
-    )
-    assert (s.K_zyr, s.K_zx, s.F_z_threshold) == (v.K_zyr, v.K_zx, v.F_z_threshold)
-    # the published table gives F_zr0 = 12696 N; M g L_f / L of the same table is 12601 N.
-    # The regions keep the table's, 0.75 % more rear load: their turns err towards reachable.
-    assert s.F_zr0 == 12696.0 and s.F_zr0 == pytest.approx(v.F_zr0, rel=8e-3)
-    speeds = np.linspace(0.0, v.U_max, 300)
-    assert s.brake_decel >= float(np.max(-a_x_min(speeds, v.envelope)))  # Eq. 9: never less
-    assert s.brake_jerk == v.J_max  # Eq. 10
-
-
 @pytest.mark.parametrize("decel", [0.0, 2.0, 4.75, -1.5])
 def test_lift_off_limit_while_braking_leaves_the_rear_tyre_at_the_threshold(decel: float) -> None:
     # Eq. 17-23 from agv_core.vehicle: U' - V r = a_x = -decel, V' + U r = a_y, V = r = 0.
-    s, v = RegionSettings(), VehicleParams()
+    s, v = SETTINGS, VehicleParams()
     a_y = s.a_y_limit(decel)
     loads = tire_loads(-decel, 0.0, 0.0, a_y, 20.0, v)
-    expected = v.F_z_threshold + (v.F_zr0 - s.F_zr0) / 2  # the two static rear loads differ
-    assert min(loads.F_zrl, loads.F_zrr) == pytest.approx(expected, abs=1e-6)
+    assert min(loads.F_zrl, loads.F_zrr) == pytest.approx(v.F_z_threshold, abs=1e-6)
     assert s.a_y_limit(decel) < s.a_y_max or decel <= 0.0
 
 
@@ -91,15 +76,15 @@ def _wall_ahead(distance: float) -> list:
 
 def test_an_opening_round_a_wall_is_reachable_when_braking_has_begun() -> None:
     # 48 m ahead at 20 m/s: coasting, braking still has to build up at 5 m/s^3 and, braking
-    # hard, the unloaded rear axle allows 3.2 instead of 5.0 m/s^2 sideways: the truck meets the
+    # hard, the unloaded rear axle allows 3.2 instead of 4.9 m/s^2 sideways: the truck meets the
     # wall's margin before it has turned 35 deg. Already braking, or at 10 m/s, it gets round.
     s = scan(POSE, _wall_ahead(48.0))
-    assert process(s, speed=20.0, accel=0.0).sequences == ()
-    assert process(s, speed=20.0, accel=2.0).sequences == ()
-    assert len(process(s, speed=20.0, accel=-4.5).sequences) == 2
-    assert len(process(s, speed=10.0, accel=0.0).sequences) == 2
+    assert process(s, SETTINGS, speed=20.0, accel=0.0).sequences == ()
+    assert process(s, SETTINGS, speed=20.0, accel=2.0).sequences == ()
+    assert len(process(s, SETTINGS, speed=20.0, accel=-4.5).sequences) == 2
+    assert len(process(s, SETTINGS, speed=10.0, accel=0.0).sequences) == 2
 
 
 def test_non_finite_acceleration_is_refused() -> None:
     with pytest.raises(ValueError, match="accel"):
-        process(scan(POSE, []), accel=float("nan"))
+        process(scan(POSE, []), SETTINGS, accel=float("nan"))

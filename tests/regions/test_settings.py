@@ -6,26 +6,35 @@ import numpy as np
 import pytest
 
 from agv_core.regions import RegionSettings
+from tests.regions.truck import SETTINGS
+
+# The published table: M = 2688.7 kg, L_f = 1.5775 m, L_r = 1.7245 m, g = 9.81 m/s^2.
+F_ZR0 = 2688.7 * 9.81 * 1.5775 / (1.5775 + 1.7245)  # M g L_f / L, Eq. 17-18: 12601 N
+
+
+def test_the_truck_numbers_have_no_defaults() -> None:
+    with pytest.raises(TypeError, match="truck_width"):
+        RegionSettings()  # type: ignore[call-arg]
 
 
 def test_lift_off_lateral_acceleration_from_the_rear_axle_load() -> None:
-    # (F_zr0/2 - F_z,threshold)/K_zyr with F_zr0 = 12696 N, threshold 1000 N, K_zyr 1076 N/(m/s^2)
-    assert RegionSettings().a_y_max == pytest.approx((6348.0 - 1000.0) / 1076.0)
-    assert RegionSettings().a_y_max == pytest.approx(4.970, abs=1e-3)
+    # (F_zr0/2 - F_z,threshold)/K_zyr with threshold 1000 N, K_zyr 1076 N/(m/s^2)
+    assert SETTINGS.a_y_max == pytest.approx((F_ZR0 / 2 - 1000.0) / 1076.0)
+    assert SETTINGS.a_y_max == pytest.approx(4.926, abs=1e-3)
 
 
 def test_turning_radius_is_the_larger_of_steering_and_lift_off_limits() -> None:
-    s = RegionSettings()
+    s = SETTINGS
     steering = 3.302 / np.tan(np.deg2rad(30.0))
     assert s.turning_radius(0.0) == pytest.approx(steering)
-    assert s.turning_radius(5.0) == pytest.approx(steering)  # 25/4.97 = 5.03 m < 5.72 m
-    assert s.turning_radius(20.0) == pytest.approx(400.0 / s.a_y_max)  # about 80.5 m
-    assert s.turning_radius(20.0) == pytest.approx(80.48, abs=0.01)
+    assert s.turning_radius(5.0) == pytest.approx(steering)  # 25/4.93 = 5.08 m < 5.72 m
+    assert s.turning_radius(20.0) == pytest.approx(400.0 / s.a_y_max)  # about 81.2 m
+    assert s.turning_radius(20.0) == pytest.approx(81.20, abs=0.01)
 
 
 def test_margin_is_half_the_width_plus_the_buffer() -> None:
-    assert RegionSettings().margin == pytest.approx(2.2 / 2 + 0.5)
-    assert dataclasses.replace(RegionSettings(), margin_buffer=1.0).margin == pytest.approx(2.1)
+    assert SETTINGS.margin == pytest.approx(2.2 / 2 + 0.5)
+    assert dataclasses.replace(SETTINGS, margin_buffer=1.0).margin == pytest.approx(2.1)
 
 
 @pytest.mark.parametrize(
@@ -47,14 +56,14 @@ def test_margin_is_half_the_width_plus_the_buffer() -> None:
 )
 def test_bad_settings_are_refused_naming_the_field(field: str, value: float) -> None:
     with pytest.raises(ValueError, match="RegionSettings"):
-        RegionSettings(**{field: value})
+        dataclasses.replace(SETTINGS, **{field: value})
 
 
 def test_negative_speed_is_refused() -> None:
     with pytest.raises(ValueError, match="speed"):
-        RegionSettings().turning_radius(-1.0)
+        SETTINGS.turning_radius(-1.0)
 
 
 def test_settings_are_frozen() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
-        RegionSettings().margin_buffer = 1.0  # type: ignore[misc]
+        SETTINGS.margin_buffer = 1.0  # type: ignore[misc]

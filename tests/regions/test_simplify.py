@@ -4,22 +4,23 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from agv_core.regions import RegionSettings, process
+from agv_core.regions import process
 from agv_core.sensing import box, circle, scan
 from tests.regions.fields import arc_wall, to_world
+from tests.regions.truck import SETTINGS
 
 POSE = (-250.0, 40.0, -1.1)
 
 
 def _lines(local: list) -> tuple:
     s = scan(POSE, to_world(local, POSE))
-    return s, process(s).lines
+    return s, process(s, SETTINGS).lines
 
 
 def _returns_within_tolerance(s, lines) -> None:
     """Every return lies within the tolerance, plus the distance it is pulled in by
     ((1/2 + steep_factor) ray spacings), of a simplified line."""
-    settings = RegionSettings()
+    settings = SETTINGS
     pull = (0.5 + settings.steep_factor) * np.sin(np.deg2rad(s.params.resolution_deg))
     geoms = shapely.union_all([LineString(line) for line in lines if len(line) > 1])
     for p, r in zip(s.points[s.hit], s.ranges[s.hit], strict=True):

@@ -6,15 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agv_core.regions import RegionSettings, process
+from agv_core.regions import process
 from agv_core.sensing import ObstacleSet, scan
-from agv_core.sim.closed_loop import (
-    Simulation,
-    vehicle_region_settings,
-    with_pocket,
-    with_slower,
-)
+from agv_core.sim.closed_loop import Simulation, with_pocket, with_slower
 from agv_core.sim.scenario import load
+from agv_core.sim.truck import vehicle_region_settings
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from tests.regions.fields import arc_wall, local_angle, to_world
@@ -95,10 +91,22 @@ def test_a_truck_past_the_target_aims_back_at_it():
 
 
 def test_the_processor_gets_the_numbers_of_the_truck_it_plans_for() -> None:
-    v = replace(VehicleParams(), M=3200.0, J_max=4.0)
-    s = vehicle_region_settings(RegionSettings(), v)
-    assert (s.F_zr0, s.K_zx, s.K_zyr, s.brake_jerk) == (v.F_zr0, v.K_zx, v.K_zyr, 4.0)
-    assert s.F_zr0 != RegionSettings().F_zr0  # heavier: more rear load
+    v = replace(VehicleParams(), M=3200.0, J_max=4.0, width=2.4, L_f=1.6, delta_max_deg=28.0)
+    s = vehicle_region_settings(v)
+    assert (s.truck_width, s.truck_length, s.wheelbase, s.delta_max_deg) == (
+        2.4,
+        v.length,
+        pytest.approx(1.6 + v.L_r),
+        28.0,
+    )
+    assert (s.F_zr0, s.F_z_threshold, s.K_zx, s.K_zyr, s.brake_jerk) == (
+        pytest.approx(3200.0 * v.g * 1.6 / (1.6 + v.L_r)),  # M g L_f / L, Eq. 17-18
+        v.F_z_threshold,
+        v.K_zx,
+        v.K_zyr,
+        4.0,
+    )
+    assert s.F_zr0 > vehicle_region_settings(VehicleParams()).F_zr0  # heavier: more rear load
     fine = np.linspace(0.0, v.U_max, 5000)
     assert s.brake_decel == pytest.approx(float(np.max(-a_x_min(fine, v.envelope))), abs=1e-3)
 
@@ -106,7 +114,7 @@ def test_the_processor_gets_the_numbers_of_the_truck_it_plans_for() -> None:
 def test_the_variable_speed_planner_is_also_offered_the_openings_it_must_slow_down_for():
     pose = (-240.0, 75.0, 0.4)
     # gaps 30 m ahead: straight ahead (-10..10 deg) and 60..80 deg to the left, which at
-    # 20 m/s lies inside the 80.5 m turning circle and at 5 m/s does not
+    # 20 m/s lies inside the 81 m turning circle and at 5 m/s does not
     walls = [arc_wall(30, 32, -100, -10), arc_wall(30, 32, 10, 60), arc_wall(30, 32, 80, 100)]
     s = scan(pose, to_world(walls, pose))
 
@@ -116,7 +124,9 @@ def test_the_variable_speed_planner_is_also_offered_the_openings_it_must_slow_do
     def offered(goal_deg: float, cap: int = 3):
         a = pose[2] + np.deg2rad(goal_deg)
         goal = (pose[0] + 200.0 * np.cos(a), pose[1] + 200.0 * np.sin(a))
-        fast, slow = process(s, goal=goal, speed=20.0), process(s, goal=goal, speed=5.0)
+        regions = vehicle_region_settings(VehicleParams())
+        fast = process(s, regions, goal=goal, speed=20.0)
+        slow = process(s, regions, goal=goal, speed=5.0)
         assert [abs(angle(fast, q)) < 12.0 for q in fast.sequences] == [True]
         left = [q for q in slow.sequences if 58.0 < angle(slow, q) < 82.0]
         assert left and not fast.sub_regions[left[0].opening].feasible
@@ -139,7 +149,7 @@ def test_behind_the_first_gap_of_the_chicane_the_pocket_is_offered_first():
     pocket between the walls is offered first, its end sub-region closed by the second wall."""
     scenario = load(FIELDS / "paper_s2.toml")
     pose = (404.6, 280.5, np.deg2rad(81.0))
-    settings = vehicle_region_settings(RegionSettings(), VehicleParams())
+    settings = vehicle_region_settings(VehicleParams())
     goal = (400.0, 750.0)  # the aim point one range beyond the target
     obstacles = ObstacleSet.from_polygons(scenario.world().obstacles)
     region = process(scan(pose, obstacles), settings, goal=goal, speed=20.0)

@@ -154,12 +154,13 @@ def test_a_fifo_or_folder_is_not_read(tmp_path):
 
 def test_every_integer_setting_has_a_limit_and_the_defaults_are_within_it():
     from agv_core.planning.settings import PlannerSettings
-    from agv_core.regions.settings import RegionSettings
+    from agv_core.sim.truck import vehicle_region_settings
 
     assert set(INTEGER_FIELDS) <= set(INTEGER_LIMITS)
     for name in INTEGER_FIELDS:
         assert getattr(PlannerSettings(), name) <= INTEGER_LIMITS[name]
-    assert RegionSettings().max_sequences <= INTEGER_LIMITS["max_sequences"]
+    regions = vehicle_region_settings(VehicleParams())
+    assert regions.max_sequences <= INTEGER_LIMITS["max_sequences"]
 
 
 def test_the_shipped_scenarios_are_well_within_the_limits():
