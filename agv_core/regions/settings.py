@@ -29,8 +29,8 @@ class RegionSettings:
     and ``brake_jerk`` (m/s^3, Eq. 10) bound the braking turns of the reach test.
 
     Processor: ``margin_buffer`` (m) is added to half the width: margin = 1.1 + 0.5 = 1.6 m for
-    the default truck; the planner treats the truck as a point, so sub-regions keep this far from the
-    scanned obstacles and their shadow edges; the buffer absorbs tracking error.
+    the default truck; the planner treats the truck as a point, so sub-regions keep this far
+    from the scanned obstacles and their shadow edges; the buffer absorbs tracking error.
     ``simplify_tol`` (m) is the Douglas-Peucker tolerance (added to the erosion distance).
     A jump between returns over max(``jump_threshold``, ``jump_factor`` r sin(eps)) starts a new
     obstacle; within an obstacle, returns more than ``steep_factor`` ray spacings apart are
