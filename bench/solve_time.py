@@ -54,10 +54,12 @@ from agv_core.planning.settings import default_ipopt_options
 from agv_core.regions import process
 from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan
 from agv_core.sim.scenario import load
+from agv_core.sim.truck import vehicle_region_settings
 from agv_core.vehicle.params import VehicleParams
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
+REGIONS = vehicle_region_settings(VEHICLE)
 GUESSES = ("shifted", "rephased", "polyline", "none")
 SOLVERS = ("ipopt",)
 NORTH = np.pi / 2
@@ -66,7 +68,7 @@ NORTH = np.pi / 2
 HALF_WIDTH, THICKNESS, GAP, MARGIN = 45.0, 4.0, 14.0, 1.6
 WALLS = ((110.0, (-18.0, 16.0)), (230.0, (-26.0, 8.0)), (350.0, (-4.0, 30.0)),
          (470.0, (-12.0, 20.0)))  # fmt: skip
-GATES_START, GATES_GOAL = (0.0, 0.0, NORTH, 20.0), Goal(0.0, 600.0, NORTH)
+GATES_START, GATES_GOAL = (0.0, 0.0, NORTH, 20.0), Goal(0.0, 600.0, approach_deg=90.0)
 
 Sequences = tuple[list[list], list[tuple[int, ...]], Callable]
 
@@ -98,7 +100,11 @@ def lidar_field(name: str, obstacles: list[Polygon], lidar: LidarParams, start, 
 
     def regions_at(state: PlanningState) -> Sequences:
         region = process(
-            scan_at(state), goal=(goal.x, goal.y), speed=max(state.U, 0.0), accel=state.a_x_carry
+            scan_at(state),
+            REGIONS,
+            goal=(goal.x, goal.y),
+            speed=max(state.U, 0.0),
+            accel=state.a_x_carry,
         )
         sequences = [[region.sub_regions[i] for i in q.indices] for q in region.sequences]
         return sequences, [q.indices for q in region.sequences], union_test(region.sub_regions)
@@ -109,7 +115,7 @@ def lidar_field(name: str, obstacles: list[Polygon], lidar: LidarParams, start, 
 def paper_s1() -> Field:
     sc = load(ROOT / "assets" / "scenarios" / "paper_s1.toml")
     start = (sc.start.x, sc.start.y, sc.start.psi, sc.start.speed)
-    goal = Goal(sc.goal.x, sc.goal.y, sc.goal.phi_g)
+    goal = sc.goal
     return lidar_field("paper_s1", list(sc.world().obstacles), sc.lidar, start, goal)
 
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import KW_ONLY, dataclass, field
 
 import numpy as np
 
@@ -11,11 +12,23 @@ TRAJECTORY_FIELDS = ("x", "y", "psi", "U", "V", "r", "delta_f", "a_x")
 
 @dataclass(frozen=True)
 class Goal:
-    """Target position [m] (world) and approach direction phi_g [rad] (paper Eq. 30)."""
+    """The target [m] (world), the direction it is to be passed in and the reach radius.
+
+    ``approach_deg`` is the approach direction phi_g of paper Eq. (30) in degrees, as scenario
+    files write it (``phi_g`` is the same in radians); ``tolerance`` [m] is how close a run
+    must come to the target to have reached it (the simulation's test, not the planner's).
+    Both are keyword-only, so an angle in radians cannot pass for one in degrees.
+    """
 
     x: float
     y: float
-    phi_g: float = np.pi / 2
+    _: KW_ONLY
+    approach_deg: float = 90.0
+    tolerance: float = 5.0
+
+    @property
+    def phi_g(self) -> float:
+        return math.radians(self.approach_deg)
 
 
 @dataclass(frozen=True)
@@ -40,11 +53,19 @@ class PlanningState:
 
     @classmethod
     def first(
-        cls, x: float, y: float, psi: float, U: float, V: float = 0.0, r: float = 0.0,
+        cls,
+        x: float,
+        y: float,
+        psi: float,
+        U: float,
+        V: float = 0.0,
+        r: float = 0.0,
         delta_f: float = 0.0,
-    ) -> PlanningState:  # fmt: skip
+    ) -> PlanningState:
         """The first step: no previous plan, carry the measured U, a_x = 0 and delta_f."""
-        return cls(x, y, psi, U, V, r, U, 0.0, delta_f)
+        return cls(
+            x=x, y=y, psi=psi, U=U, V=V, r=r, U_carry=U, a_x_carry=0.0, delta_f_carry=delta_f
+        )
 
     @classmethod
     def measured(
@@ -52,15 +73,23 @@ class PlanningState:
     ) -> PlanningState:
         """A later step: measurements plus the previous plan's U, a_x, delta_f at t_exec."""
         U_c, a_c, d_c = previous.carry_over()
-        return cls(x, y, psi, U, V, r, U_c, a_c, d_c)
+        return cls(x=x, y=y, psi=psi, U=U, V=V, r=r, U_carry=U_c, a_x_carry=a_c, delta_f_carry=d_c)
 
     def xi0(self, origin: tuple[float, float], constant_speed: bool) -> np.ndarray:
         """[x, y, psi, U, V, r, delta_f, a_x] in the frame translated to ``origin``."""
         a_x = 0.0 if constant_speed else self.a_x_carry
         return np.array(
-            [self.x - origin[0], self.y - origin[1], self.psi, self.U_carry, self.V, self.r,
-             self.delta_f_carry, a_x]
-        )  # fmt: skip
+            [
+                self.x - origin[0],
+                self.y - origin[1],
+                self.psi,
+                self.U_carry,
+                self.V,
+                self.r,
+                self.delta_f_carry,
+                a_x,
+            ]
+        )
 
 
 @dataclass(frozen=True)

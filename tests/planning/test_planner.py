@@ -19,12 +19,26 @@ from agv_core.planning import (
 )
 from tests.planning.conftest import NORTH, TEST_SETTINGS, corridor_north
 
-GOAL = Goal(0.0, 300.0, NORTH)
+GOAL = Goal(0.0, 300.0, approach_deg=90.0)
 
 
 def fake(cost: float, success: bool) -> Candidate:
-    return Candidate((0,), "Solve_Succeeded" if success else "Infeasible", success, cost, 0.0, 0,
-                     None)  # fmt: skip
+    return Candidate(
+        sequence=(0,),
+        status="Solve_Succeeded" if success else "Infeasible",
+        success=success,
+        cost=cost,
+        solve_time_s=0.0,
+        iterations=0,
+        trajectory=None,
+    )
+
+
+def test_a_goal_takes_its_approach_in_degrees_and_by_keyword_only():
+    assert Goal(0.0, 1.0, approach_deg=90.0).phi_g == pytest.approx(math.pi / 2)
+    assert Goal(0.0, 1.0, approach_deg=-45.0).phi_g == pytest.approx(-math.pi / 4)
+    with pytest.raises(TypeError):
+        Goal(0.0, 1.0, math.pi / 2)  # type: ignore[misc]
 
 
 def test_comparator_picks_the_lowest_successful_cost():
@@ -98,6 +112,34 @@ def test_a_sequence_that_cannot_be_posed_is_a_failed_candidate_not_an_exception(
     assert not plan.candidates[0].success and plan.candidates[0].status.startswith("Error")
     assert plan.is_fallback and plan.chosen is None
     assert "braking" in plan.reason
+
+
+DEGENERATE = {
+    "no sub-region": [],
+    "a NaN bound": [ConvexRegion.from_rows([(1.0, 0.0, np.nan), (-1.0, 0.0, 5.0)])],
+    "an infinite bound": [ConvexRegion.from_rows([(1.0, 0.0, np.inf), (-1.0, 0.0, 5.0)])],
+    "a bound that is no number": [
+        ConvexRegion(np.array([1.0]), np.array([0.0]), np.array(["far"]))
+    ],
+}
+
+
+@pytest.mark.parametrize("name", DEGENERATE)
+def test_a_degenerate_sequence_is_a_failed_candidate_beside_a_good_one(cache, name):
+    plan = Planner(TEST_SETTINGS, cache=cache).plan(
+        PlanningState.first(0.0, 0.0, NORTH, 20.0), [DEGENERATE[name], [corridor_north()]], GOAL
+    )
+    bad, good = plan.candidates
+    assert bad.status == "Error: sequence not posable" and not bad.success
+    assert good.success and plan.chosen == 1
+
+
+def test_a_sequence_of_things_that_are_not_regions_is_a_bug_that_raises(cache):
+    # Only what posing a real sequence can raise is a failed candidate; a caller's bug surfaces.
+    with pytest.raises(AttributeError):
+        Planner(TEST_SETTINGS, cache=cache).plan(
+            PlanningState.first(0.0, 0.0, NORTH, 20.0), [[(1.0, 0.0, 5.0)]], GOAL
+        )
 
 
 def test_a_failing_solve_is_a_failed_candidate_not_an_exception(cache):
@@ -196,7 +238,7 @@ def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache):
 def _turning_first_plan(planner: Planner):
     """A solved plan that bears right, gently, towards a goal ahead and to the east."""
     wide = ConvexRegion.from_rows([(1, 0, 200.0), (-1, 0, 200.0), (0, 1, 200.0), (0, -1, 10.0)])
-    goal = Goal(40.0, 200.0, NORTH)
+    goal = Goal(40.0, 200.0, approach_deg=90.0)
     first = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 15.0), [[wide]], goal)
     assert not first.is_fallback and first.trajectory.x[-1] > 5.0
     return first, goal
@@ -251,7 +293,7 @@ def test_a_cold_plan_with_the_goal_in_range_converges(cache):
     # The cold guess ends on the goal, where psi_frg (Eq. 28) = atan2(0, 0) has no derivative:
     # IPOPT must still start from finite numbers and converge.
     planner = Planner(TEST_SETTINGS, cache=cache)
-    near = Goal(0.0, 60.0, NORTH)
+    near = Goal(0.0, 60.0, approach_deg=90.0)
     plan = planner.plan(PlanningState.first(0.0, 0.0, NORTH, 15.0), [[corridor_north()]], near)
     best = plan.candidates[0]
     assert best.converged, best.status

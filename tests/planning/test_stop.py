@@ -5,8 +5,8 @@ offers")."""
 import numpy as np
 
 from agv_core.planning import ConvexRegion, Goal, Planner, PlanningState
+from agv_core.planning.candidates import far_lines
 from agv_core.planning.ocp import IU, IY, stop_distance
-from agv_core.planning.planner import far_lines
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from tests.planning.conftest import NORTH, TEST_SETTINGS
@@ -31,9 +31,11 @@ def test_a_closed_sequence_ends_where_the_truck_can_stop_before_its_far_line(cac
     def end(closed: bool) -> tuple[float, float]:
         planner = Planner(TEST_SETTINGS, cache=cache)
         plan = planner.plan(
-            PlanningState.first(0.0, 0.0, NORTH, 15.0), [[wedge()]], Goal(0.0, 400.0, NORTH),
+            PlanningState.first(0.0, 0.0, NORTH, 15.0),
+            [[wedge()]],
+            Goal(0.0, 400.0, approach_deg=90.0),
             closed=[closed],
-        )  # fmt: skip
+        )
         c = plan.candidates[0]
         assert c.success, c.status
         X = c.solution.nodes.X
