@@ -24,13 +24,27 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+MAX_NOISE_STD = 5.0  # m
+MAX_DROPOUT = 0.9
+MAX_SEED = 2**32 - 1
+
+
 @dataclass(frozen=True)
 class LidarParams:
-    """R_LIDAR (m), angular resolution ε (deg) and field of view (deg, centred on the heading)."""
+    """R_LIDAR (m), angular resolution ε (deg) and field of view (deg, centred on the heading).
+
+    A noisy sensor: each return's range gets Gaussian noise of standard deviation ``noise_std``
+    (m), and each ray that hits returns nothing with probability ``dropout``; scan ``index`` of
+    a run draws from the generator seeded by (``seed``, index), so the same seed gives the same
+    scans in any order.
+    """
 
     range: float = 100.0
     resolution_deg: float = 0.5
     fov_deg: float = 180.0
+    noise_std: float = 0.0
+    dropout: float = 0.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.range) or self.range <= 0.0:
@@ -41,6 +55,22 @@ class LidarParams:
             )
         if not np.isfinite(self.fov_deg) or not 0.0 < self.fov_deg <= 360.0:
             raise ValueError(f"LidarParams.fov_deg: must be in (0, 360], got {self.fov_deg}")
+        if not np.isfinite(self.noise_std) or not 0.0 <= self.noise_std <= MAX_NOISE_STD:
+            raise ValueError(
+                f"LidarParams.noise_std: must be in [0, {MAX_NOISE_STD:g}] m, got {self.noise_std}"
+            )
+        if not np.isfinite(self.dropout) or not 0.0 <= self.dropout <= MAX_DROPOUT:
+            raise ValueError(
+                f"LidarParams.dropout: must be in [0, {MAX_DROPOUT:g}], got {self.dropout}"
+            )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"LidarParams.seed: must be a whole number, got {self.seed!r}")
+        if not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"LidarParams.seed: must be in [0, {MAX_SEED}], got {self.seed}")
+
+    @property
+    def noisy(self) -> bool:
+        return self.noise_std > 0.0 or self.dropout > 0.0
 
     @property
     def full_circle(self) -> bool:
@@ -211,12 +241,27 @@ def _cast(edges: np.ndarray, angles: np.ndarray, heading: float, params: LidarPa
     return ranges
 
 
+def _corrupt(
+    ranges: np.ndarray, hit: np.ndarray, params: LidarParams, index: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Range noise on the returns and dropped returns, drawn for every ray (hit or not) so that
+    the draws of one ray do not depend on what the others see."""
+    rng = np.random.default_rng([params.seed, index])
+    noise = rng.normal(0.0, 1.0, len(ranges)) * params.noise_std
+    dropped = rng.random(len(ranges)) < params.dropout
+    noisy = np.where(hit, np.clip(ranges + noise, 0.0, params.range), ranges)
+    hit = hit & ~dropped
+    return np.where(hit, noisy, params.range), hit
+
+
 def scan(
     pose: Sequence[float],
     obstacles: Sequence[Polygon] | ObstacleSet,
     params: LidarParams | None = None,
+    index: int = 0,
 ) -> Scan:
-    """Scan the obstacles from ``pose`` = (x, y, heading) of the truck's front centre."""
+    """Scan the obstacles from ``pose`` = (x, y, heading) of the truck's front centre; ``index``
+    (the scan's number in a run) picks the noise of a noisy sensor."""
     params = params or LidarParams()
     x, y, heading = validate_pose(pose)
     if not isinstance(obstacles, ObstacleSet):
@@ -226,6 +271,8 @@ def scan(
     edges = _candidate_edges(obstacles.edges, sensor, params.range)
     ranges = _cast(edges, angles, heading, params)
     hit = ranges < params.range
+    if params.noisy:
+        ranges, hit = _corrupt(ranges, hit, params, index)
     return Scan(x, y, heading, angles, ranges, hit, params)
 
 
@@ -235,5 +282,7 @@ class Lidar:
 
     params: LidarParams = field(default_factory=LidarParams)
 
-    def scan(self, pose: Sequence[float], obstacles: Sequence[Polygon] | ObstacleSet) -> Scan:
-        return scan(pose, obstacles, self.params)
+    def scan(
+        self, pose: Sequence[float], obstacles: Sequence[Polygon] | ObstacleSet, index: int = 0
+    ) -> Scan:
+        return scan(pose, obstacles, self.params, index)

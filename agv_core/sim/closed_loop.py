@@ -31,6 +31,7 @@ from agv_core.regions.processor import process
 from agv_core.regions.sequences import direction_score, shortest_paths
 from agv_core.regions.settings import RegionSettings
 from agv_core.regions.types import RegionSequence, SafeRegion, SubRegion
+from agv_core.sensing.dropout import fill_dropouts
 from agv_core.sensing.lidar import ObstacleSet, Scan, scan
 from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
@@ -219,8 +220,8 @@ class Simulation:
             return self.frame
         state = self.plant.state
         pose = (state.front_x, state.front_y, state.psi)
-        sensed = scan(pose, self._obstacles, self.scenario.lidar)
-        region = self._partition(sensed, max(state.u, 0.0))
+        sensed = scan(pose, self._obstacles, self.scenario.lidar, index=len(self.trace.replans))
+        region = self._partition(self._perceived(sensed), max(state.u, 0.0))
         plan = self._plan(state, region)
         self._record_replan(plan)
         self._execute(plan, on_step)
@@ -259,6 +260,13 @@ class Simulation:
         )
 
     # -- parts ------------------------------------------------------------------------------
+    def _perceived(self, sensed: Scan) -> Scan:
+        """The scan the region processor reads: with dropped returns filled where the gap they
+        leave is narrower than the truck with its margins (``fill_dropouts``)."""
+        if self.scenario.lidar.dropout == 0.0:
+            return sensed
+        return fill_dropouts(sensed, 2.0 * self.region_settings.margin)
+
     def _partition(self, sensed: Scan, U: float) -> SafeRegion:
         """The safe region with the openings feasible at speed U (paper section 2).
 

@@ -24,7 +24,7 @@ from agv_core.planning.budget import BUDGETS
 from agv_core.planning.plan import Goal
 from agv_core.planning.settings import PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
-from agv_core.sensing.lidar import LidarParams
+from agv_core.sensing.lidar import MAX_DROPOUT, MAX_NOISE_STD, MAX_SEED, LidarParams
 from agv_core.sensing.obstacles import circle, polygon
 from agv_core.sim.limits import INTEGER_LIMITS, LIMITS, TIME_LIMITS
 from agv_core.sim.truck import vehicle_region_settings
@@ -420,12 +420,18 @@ def _obstacles(source: str, raw: Any) -> tuple[Obstacle, ...]:
 def _lidar(reader: _Reader | None) -> LidarParams:
     if reader is None:
         return LidarParams()
-    reader.allow({"range", "resolution_deg", "fov_deg"})
+    reader.allow({"range", "resolution_deg", "fov_deg", "noise_std", "dropout", "seed"})
     default = LidarParams()
+    seed = reader.number("seed", default.seed, bound=MAX_SEED, non_negative=True)
+    if seed != int(seed):
+        raise reader.fail("seed", f"must be a whole number, got {seed:g}")
     values = (
         reader.number("range", default.range, bound=LIMITS.lidar_range),
         reader.number("resolution_deg", default.resolution_deg, bound=LIMITS.angle_deg),
         reader.number("fov_deg", default.fov_deg, bound=LIMITS.angle_deg),
+        reader.number("noise_std", default.noise_std, bound=MAX_NOISE_STD, non_negative=True),
+        reader.number("dropout", default.dropout, bound=MAX_DROPOUT, non_negative=True),
+        int(seed),
     )
     try:
         lidar = LidarParams(*values)
@@ -490,7 +496,7 @@ def to_toml(scenario: Scenario) -> dict[str, Any]:
         "name": scenario.name,
         "start": {k: getattr(scenario.start, k) for k in ("x", "y", "heading_deg", "speed")},
         "goal": {k: getattr(scenario.goal, k) for k in ("x", "y", "approach_deg", "tolerance")},
-        "lidar": {k: getattr(scenario.lidar, k) for k in ("range", "resolution_deg", "fov_deg")},
+        "lidar": _lidar_table(scenario.lidar),
         "sim": {"max_time": scenario.max_time},
     }
     if scenario.planner:
@@ -498,6 +504,13 @@ def to_toml(scenario: Scenario) -> dict[str, Any]:
     if scenario.obstacles:
         data["obstacles"] = [o.to_toml() for o in scenario.obstacles]
     return data
+
+
+def _lidar_table(lidar: LidarParams) -> dict[str, Any]:
+    keys = ("range", "resolution_deg", "fov_deg")
+    if lidar.noisy:
+        keys += ("noise_std", "dropout", "seed")
+    return {k: getattr(lidar, k) for k in keys}
 
 
 def dumps(scenario: Scenario) -> str:

@@ -119,12 +119,26 @@ def _bad(text: str) -> sc.ScenarioError:
         ("w_t = 0.1", 'codegen = "fast"', "planner.codegen"),
         ("max_time = 45.0", "max_time = 45.0\nsteps = 3", "sim.steps"),
         ("[lidar]\nrange = 90.0", "[lidar]\nrange = 90.0\nfov = 1", "lidar.fov"),
+        ("[lidar]\nrange = 90.0", "[lidar]\nnoise_std = -0.1", "lidar.noise_std"),
+        ("[lidar]\nrange = 90.0", "[lidar]\nnoise_std = 6.0", "lidar.noise_std"),
+        ("[lidar]\nrange = 90.0", '[lidar]\ndropout = "some"', "lidar.dropout"),
+        ("[lidar]\nrange = 90.0", "[lidar]\ndropout = 0.95", "lidar.dropout"),
+        ("[lidar]\nrange = 90.0", "[lidar]\nseed = 1.5", "lidar.seed"),
+        ("[lidar]\nrange = 90.0", "[lidar]\nseed = -1", "lidar.seed"),
     ],
 )
 def test_bad_files_are_refused_naming_the_field(old, new, where):
     assert old in GOOD
     error = _bad(GOOD.replace(old, new))
     assert error.where == where
+
+
+def test_a_noisy_lidar_round_trips():
+    text = GOOD.replace("[lidar]\nrange = 90.0", "[lidar]\nrange = 90.0\nnoise_std = 0.1\nseed = 4")
+    scenario = sc.parse(text, "noisy.toml")
+    assert (scenario.lidar.noise_std, scenario.lidar.dropout, scenario.lidar.seed) == (0.1, 0.0, 4)
+    assert sc.parse(sc.dumps(scenario), "again.toml") == scenario
+    assert "noise_std" not in sc.dumps(sc.parse(GOOD, "quiet.toml"))  # a perfect sensor: as before
 
 
 def test_missing_section_is_named():
