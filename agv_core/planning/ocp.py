@@ -166,15 +166,24 @@ class MultiPhaseOCP:
         par = self.sym.sym("p", self.n_p)
         P = _Symbols(**self.parameters.split(par))
         X, Z, durations, slack = self.layout.symbols(w, P.xi0)
-        cost_integral = self._collocation(X, Z, durations, P)
+        cost_integral, point_costs = self._collocation(X, Z, durations, P)
         self._g.add("region", self._region_rows(X, slack, P), -np.inf, 0.0)
         self._path_rows(X[:, 1:])
         self._terminal_rows(X[:, -1], durations, P)
-        J = self._objective(X[:, -1], ca.sum1(durations), cost_integral, slack, P)
+        terminal = self._terminal_cost(X[:, -1], ca.sum1(durations), P)
+        slack_costs = P.weights["w_slack"] * slack
+        J = terminal + cost_integral + P.weights["w_slack"] * ca.sum1(slack)
+        # J as a sum of terms that each belong to one node or the end (``stages``).
+        self.cost_terms = {
+            "x": w, "p": par, "terms": ca.vertcat(terminal, point_costs, slack_costs),
+        }  # fmt: skip
         return {"x": w, "p": par, "f": J, "g": self._g.g()}
 
-    def _collocation(self, X: ca.SX, Z: ca.SX, durations: ca.SX, P: _Symbols) -> ca.SX:
-        """Dynamics defects (Eq. 2, 14) per phase; returns the quadrature of Eq. (29)-(31).
+    def _collocation(
+        self, X: ca.SX, Z: ca.SX, durations: ca.SX, P: _Symbols
+    ) -> tuple[ca.SX, ca.SX]:
+        """Dynamics defects (Eq. 2, 14) per phase; returns the quadrature of Eq. (29)-(31) and
+        its terms, one per collocation point.
 
         Phase i maps tau in [-1, 1] to [T_{i-1}, T_i]: D X_i = (T_i - T_{i-1}) / 2 f(X_i, Z_i).
         """
@@ -182,15 +191,16 @@ class MultiPhaseOCP:
         model = self._model_function()
         D, quad = ca.DM(self.mesh.D), ca.DM(self.mesh.w).T
         weights = ca.vertcat(*P.weights.values())
-        defects, integral = [], 0
+        defects, integral, points = [], 0, []
         for i in range(s.n_phases):
             Xi = X[:, i * s.n_col : (i + 1) * s.n_col + 1]
             Zi = Z[:, i * s.n_col : (i + 1) * s.n_col]
             f, integrand = model(Xi[:, :-1], Zi, P.goal, P.phi_g, weights)
             defects.append(ca.mtimes(Xi, D.T) - durations[i] / 2 * f)
             integral += durations[i] / 2 * ca.mtimes(quad, integrand.T)
+            points.append(durations[i] / 2 * (quad * integrand).T)
         self._g.add("dynamics", ca.horzcat(*defects), 0.0, 0.0)
-        return integral
+        return integral, ca.vertcat(*points)
 
     def _region_rows(self, X: ca.SX, slack: ca.SX, P: _Symbols) -> ca.SX:
         """A x + B y - C - slack <= 0 (Eq. 4, 22) at every node of each phase, its ends included.
@@ -226,10 +236,9 @@ class MultiPhaseOCP:
         self._g.add("range", ca.sumsqr(d_end) / P.R_lidar**2 - 1.0, -np.inf, 0.0)
         self._g.add("horizon", ca.sum1(durations), 0.0, np.inf)
 
-    def _objective(
-        self, end: ca.SX, T_p: ca.SX, integral: ca.SX, slack: ca.SX, P: _Symbols
-    ) -> ca.SX:
-        """J of Eq. (26)-(28) plus the L1 penalty on the sub-region slacks."""
+    def _terminal_cost(self, end: ca.SX, T_p: ca.SX, P: _Symbols) -> ca.SX:
+        """The terms of J (Eq. 26-28) at the plan's end; J adds the integral and the L1
+        penalty on the sub-region slacks."""
         wt = P.weights
         s_0 = ca.sqrt(ca.sumsqr(P.xi0[[IX, IY]] - P.goal) + GOAL_SMOOTHING**2)
         d2_T = ca.sumsqr(end[[IX, IY]] - P.goal)
@@ -241,13 +250,7 @@ class MultiPhaseOCP:
         )
         psi_diff = ca.atan2(ca.sin(end[IPSI] - psi_frg), ca.cos(end[IPSI] - psi_frg))
         psi_fade = d2_T / (d2_T + PSI_FADE_DISTANCE**2)
-        return (
-            wt["w_goal"] * s_T / s_0
-            + wt["w_psi"] * psi_fade * psi_diff**2
-            + wt["w_t"] * T_p
-            + integral
-            + wt["w_slack"] * ca.sum1(slack)
-        )
+        return wt["w_goal"] * s_T / s_0 + wt["w_psi"] * psi_fade * psi_diff**2 + wt["w_t"] * T_p
 
     def _model_function(self) -> ca.Function:
         """Per node: xi' (Eq. 14) and the weighted integrand w_I1 I1 + w_I2 I2 + w_I3 I3."""

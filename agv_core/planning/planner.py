@@ -318,7 +318,7 @@ class Planner:
         s = self.settings
         options = tuple(ipopt_dict(s, warm).items())
         cap = s.warm_solve_time_cap if warm else s.solve_time_cap
-        return SolverKey(shape, warm, options, cap, s.budget, self.symbolic, s.codegen)
+        return SolverKey(shape, warm, options, cap, s.budget, self.symbolic, s.codegen, s.solver)
 
     def _prepared(
         self, step: _Step, sequence: Sequence[HalfPlaneRegion], closed: bool, cold: bool

@@ -20,6 +20,8 @@ from agv_core.codegen import CODEGEN_MODES, Codegen
 from agv_core.planning.budget import BUDGETS, Budget
 
 Mode = Literal["variable", "constant"]
+Solver = Literal["ipopt", "fatrop"]
+SOLVERS: tuple[Solver, ...] = ("ipopt", "fatrop")
 
 
 @dataclass(frozen=True)
@@ -140,6 +142,11 @@ class PlannerSettings:
       (``Planner.warm_up``) or before its first solve, and cached on disk; "background" the
       same library compiled in a background thread while interpreted functions serve (the web
       app). The plans do not depend on it (docs/decisions.md).
+    - ``solver``: the NLP solver of the OCPs. "ipopt" (the default; MUMPS for the linear
+      algebra) or "fatrop", a structure-exploiting interior-point method that solves the
+      same NLP stage by stage (``agv_core.planning.stages``; docs/performance.md). FATROP
+      takes the ``ipopt`` options it has a counterpart for (tolerances, max_iter, mu_init) and
+      needs ``budget = "work"``: it has no wall-clock cap.
     - ``max_region_violation``: a solution whose soft sub-region constraints are violated by more
       than this [m] at a node is not a success.
     - ``stop_decel_share``: a sequence that ends in a sub-region closed by a seen obstacle must
@@ -166,6 +173,7 @@ class PlannerSettings:
     t_exec: float = 0.5
     budget: Budget = "work"
     codegen: Codegen = "off"
+    solver: Solver = "ipopt"
     solve_time_cap: float = 0.2
     warm_solve_time_cap: float = 0.1
     step_time_cap: float = 0.45
@@ -192,6 +200,15 @@ class PlannerSettings:
         if self.codegen not in CODEGEN_MODES:
             choices = "'off', 'on' or 'background'"
             raise ValueError(f"PlannerSettings.codegen must be {choices}, got {self.codegen!r}")
+        if self.solver not in SOLVERS:
+            raise ValueError(
+                f"PlannerSettings.solver must be 'ipopt' or 'fatrop', got {self.solver!r}"
+            )
+        if self.solver == "fatrop" and self.budget == "wall":
+            raise ValueError(
+                "PlannerSettings.solver 'fatrop' needs budget 'work': FATROP has no "
+                "wall-clock cap (max_wall_time)"
+            )
         require_positive(
             self, "U_threshold", "R_lidar", "T_p_min", "range_share", "T_phase_min", "t_exec",
             "solve_time_cap", "warm_solve_time_cap", "step_time_cap", "max_region_violation",
