@@ -16,8 +16,9 @@ time (wall clock), the step's solver work (work seconds, docs/planner.md), IPOPT
 counts and the share of OCPs that converged. ``--budget wall`` caps the solves by wall time;
 ``--codegen on`` evaluates the NLP functions from compiled libraries (compiled before the drive
 on a first run, then loaded from the cache; the warm-up time and the cache's size are printed);
-``--workers N`` solves the candidates on N worker processes; ``--solver`` names the NLP solver
-(IPOPT only so far). bench/levers.py compares these levers (docs/performance.md).
+``--workers N`` solves the candidates on N worker processes; ``--solver ipopt|fatrop`` names the
+NLP solver (FATROP solves the same NLP stage by stage, ``agv_core.planning.stages``).
+bench/levers.py compares these levers (docs/performance.md).
 Targets (2-core machine): step p95 <= 0.25 s, no step over 0.5 s, converged share >= 0.99.
 The authors' MATLAB planner took 0.70 s per OCP (docs/vehicle.md, "Parameters").
 
@@ -50,7 +51,7 @@ from agv_core.planning import (
     ProcessExecutor,
     union_test,
 )
-from agv_core.planning.settings import default_ipopt_options
+from agv_core.planning.settings import SOLVERS, default_ipopt_options
 from agv_core.regions import process
 from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan
 from agv_core.sim.scenario import load
@@ -59,7 +60,6 @@ from agv_core.vehicle.params import VehicleParams
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE = VehicleParams()
 GUESSES = ("shifted", "rephased", "polyline", "none")
-SOLVERS = ("ipopt",)
 NORTH = np.pi / 2
 
 # The gate field: walls across x in [-45, 45] at these y (near face), with two gaps each.
@@ -248,7 +248,7 @@ def print_table(title: str, summary: dict) -> None:
         row = [summary[f"{key}_{q}_s"] for q in ("p50", "p95", "max")]
         print(f"{label:24s}" + "".join(f"{v:10.3f}" for v in row))
     row = [summary[f"iter_{q}"] for q in ("p50", "p95", "max")]
-    print(f"{'IPOPT iterations':24s}" + "".join(f"{v:10.0f}" for v in row))
+    print(f"{'solver iterations':24s}" + "".join(f"{v:10.0f}" for v in row))
     shares = f"converged share {summary['converged_share']:.3f}, usable share "
     print(shares + f"{summary['usable_share']:.3f}, {summary['ms_per_iteration']:.2f} ms/iteration")
 
@@ -273,6 +273,7 @@ def settings_from(args: argparse.Namespace) -> PlannerSettings:
         solve_time_cap=args.cold_cap,
         ipopt=tuple(ipopt.items()),
         codegen=args.codegen,
+        solver=args.solver,
     )
 
 

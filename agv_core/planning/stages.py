@@ -332,17 +332,25 @@ class FatropSolver:
         }
         name = f"fatrop_{staged.ocp.shape.n_phases}"
         self.solver = ca.nlpsol(name, "fatrop", library or staged.nlp, opts)
+        nlp = staged.ocp.nlp
+        self._original = ca.Function("original", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]])
         self._stats: dict[str, object] = {}
 
     def __call__(self, **args: np.ndarray) -> dict[str, np.ndarray]:
         staged_args = self.staged.arguments(args)
         answer = self.solver(**staged_args)
         out = self.staged.results(answer)
+        # f and g of the original NLP at the returned x: a capped iterate's copies may differ
+        f, g = self._original(out["x"], staged_args["p"])
+        out["f"], out["g"] = float(f), np.asarray(g).ravel()
         raw = self.solver.stats()
         violation = _violation(answer, staged_args)
+        # FATROP counts its iterates, the initial one included; IPOPT (and the work budget)
+        # counts the steps between them.
+        steps = max(int(raw.get("iter_count", 0)) - 1, 0)
         self._stats = {
-            "iter_count": int(raw.get("iter_count", 0)),
-            "return_status": self._status(raw, out, violation),
+            "iter_count": steps,
+            "return_status": self._status(raw, out, violation, steps),
             "fatrop_return_flag": raw.get("return_status"),
             "violation": violation,
         }
@@ -351,13 +359,13 @@ class FatropSolver:
     def stats(self) -> dict[str, object]:
         return dict(self._stats)
 
-    def _status(self, raw: Mapping[str, object], out: Mapping, violation: float) -> str:
+    def _status(self, raw: Mapping[str, object], out: Mapping, violation: float, steps: int) -> str:
         finite = all(np.all(np.isfinite(out[k])) for k in ("x", "f", "g"))
         if raw.get("return_status") == FATROP_SUCCESS and finite:
             if violation <= self.feasible_tol:
                 return SUCCEEDED
             return "FATROP_Succeeded_Infeasible"
-        if int(raw.get("iter_count", 0)) >= int(self.options.get("max_iter", math.inf)):
+        if steps >= int(self.options.get("max_iter", math.inf)):
             return ITERATIONS_EXCEEDED
         return f"FATROP_Failed (flag {raw.get('return_status')})"
 

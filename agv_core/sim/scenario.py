@@ -21,7 +21,7 @@ from shapely.geometry import Polygon
 
 from agv_core.codegen import CODEGEN_MODES
 from agv_core.planning.budget import BUDGETS
-from agv_core.planning.settings import PlannerSettings, Weights
+from agv_core.planning.settings import SOLVERS, PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
 from agv_core.sensing.lidar import LidarParams
 from agv_core.sensing.obstacles import circle, polygon
@@ -295,6 +295,9 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
         elif key == "codegen":
             if value not in CODEGEN_MODES:
                 raise reader.fail(key, f"must be 'off', 'on' or 'background', got {value!r}")
+        elif key == "solver":
+            if value not in SOLVERS:
+                raise reader.fail(key, f"must be 'ipopt' or 'fatrop', got {value!r}")
         elif key in ("warm_start", "warm_start_duals"):
             if not isinstance(value, bool):
                 raise reader.fail(key, f"must be true or false, got {value!r}")
