@@ -233,6 +233,7 @@ def summarise(plans: list[Plan]) -> dict:
         "converged_share": float(np.mean([c.converged for c in ocps])),
         "usable_share": float(np.mean([c.success for c in ocps])),
         "ms_per_iteration": 1000 * sum(times) / max(sum(iters), 1),
+        "iterations": int(sum(iters)),
         "fallbacks": sum(p.is_fallback for p in plans),
         "guesses": {k: sum(c.initial_guess == k for c in ocps) for k in GUESSES},
         "statuses": sorted({c.status for c in ocps}),

@@ -143,10 +143,11 @@ class PlannerSettings:
       same library compiled in a background thread while interpreted functions serve (the web
       app). The plans do not depend on it (docs/decisions.md).
     - ``solver``: the NLP solver of the OCPs. "ipopt" (the default; MUMPS for the linear
-      algebra) or "fatrop", a structure-exploiting interior-point method that solves the
-      same NLP stage by stage (``agv_core.planning.stages``; docs/performance.md). FATROP
-      takes the ``ipopt`` options it has a counterpart for (tolerances, max_iter, mu_init) and
-      needs ``budget = "work"``: it has no wall-clock cap.
+      algebra) or "fatrop" (experimental), a structure-exploiting interior-point method that
+      solves the same NLP stage by stage (``agv_core.planning.stages``). FATROP takes the
+      ``ipopt`` options it has a counterpart for (tolerances, max_iter, mu_init) and needs
+      ``budget = "work"``: it has no wall-clock cap. On the bench's drive it converges less
+      often than IPOPT and on one OCP does not return (docs/performance.md).
     - ``max_region_violation``: a solution whose soft sub-region constraints are violated by more
       than this [m] at a node is not a success.
     - ``stop_decel_share``: a sequence that ends in a sub-region closed by a seen obstacle must

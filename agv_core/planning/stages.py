@@ -27,6 +27,7 @@ vectors and answers in them.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -38,6 +39,12 @@ from agv_core.planning.ocp import MultiPhaseOCP
 from agv_core.planning.transcription import _blocks
 from agv_core.vehicle.planning_model import N_CONTROL, N_STATE
 
+LOG = logging.getLogger("agv_core.planning")
+EXPERIMENTAL = (
+    "agv-mpc: solver 'fatrop' is experimental: on some OCPs of the bench's drive FATROP 1.1.8 "
+    "stops early or does not return (docs/performance.md)"
+)
+_warned: list[bool] = []
 TERMINAL_ROWS = ("terminal_speed", "range", "horizon")
 # FATROP's names of the IPOPT options that carry over (the others, such as linear_solver or
 # mu_strategy, have no FATROP counterpart).
@@ -321,6 +328,9 @@ class FatropSolver:
         feasible_tol: float,
         library: str | None = None,
     ) -> None:
+        if not _warned:
+            LOG.warning(EXPERIMENTAL)
+            _warned.append(True)
         self.staged = staged
         self.options = dict(options)
         self.feasible_tol = feasible_tol
@@ -337,6 +347,11 @@ class FatropSolver:
         self._stats: dict[str, object] = {}
 
     def __call__(self, **args: np.ndarray) -> dict[str, np.ndarray]:
+        """Solve from ``x0`` with parameters ``p`` and the bounds; NaN in x0 or p raises
+        (FATROP's inertia correction has no way out of a NaN matrix)."""
+        for name in ("x0", "p"):
+            if name in args and not np.all(np.isfinite(np.asarray(args[name], float))):
+                raise ValueError(f"FATROP: {name} is not finite")
         staged_args = self.staged.arguments(args)
         answer = self.solver(**staged_args)
         out = self.staged.results(answer)

@@ -153,6 +153,19 @@ def test_an_infeasible_ocp_is_a_failed_fatrop_solve(cache):
     assert plan.is_fallback
 
 
+def test_a_nan_guess_is_refused_before_fatrop_runs(cache):
+    """FATROP's inertia correction has no exit for a NaN matrix: such a start is an error
+    (a failed candidate in the planner, ``executor.run_job``), not a call."""
+    shape = CASES["corridor at 20 m/s"][3]
+    options = tuple(ipopt_dict(TEST_SETTINGS, warm=False).items())
+    key = SolverKey(shape, False, options, 1.0, "work", "SX", "off", "fatrop")
+    solver = cache.solver(key)
+    x0 = np.full(cache.ocp(shape).n_w, np.nan)
+    p = np.zeros(cache.ocp(shape).n_p)
+    with pytest.raises(ValueError, match="x0 is not finite"):
+        solver(x0=x0, p=p)
+
+
 def test_a_fatrop_solve_counts_its_iterations_against_the_work_budget(cache):
     """A capped FATROP solve stops at the iterations the work model allows for its cap (the
     max_iter an IPOPT solve of the same NLP gets) and the step spends their work."""
