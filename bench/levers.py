@@ -12,7 +12,7 @@ the first "on" run pays for the compile. ``--solvers`` compares IPOPT and FATROP
 FATROP's own libraries in the cache).
 
     .venv/bin/python bench/levers.py [--rounds 3] [--baseline /path/to/checkout] [--json out.json]
-    .venv/bin/python bench/levers.py --solvers [--rounds 2] [--codegen off|on]
+    .venv/bin/python bench/levers.py --solvers [--rounds 2] [--codegen off|on] [--field gates]
 """
 
 from __future__ import annotations
@@ -46,13 +46,13 @@ def solver_configs(codegen: str) -> dict[str, list[str]]:
     }
 
 
-def run_once(root: Path, options: list[str]) -> dict:
+def run_once(root: Path, options: list[str], timeout_s: float | None = None) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "out.json"
         env = os.environ | {"PYTHONPATH": str(root), "OMP_NUM_THREADS": "1"}
         subprocess.run(
             [sys.executable, str(root / "bench" / "solve_time.py"), *options, "--json", str(out)],
-            cwd=root, env=env, check=True, capture_output=True,
+            cwd=root, env=env, check=True, capture_output=True, timeout=timeout_s,
         )  # fmt: skip
         data = json.loads(out.read_text())
     detail = data.get("detail", {})
@@ -67,8 +67,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path)
     parser.add_argument("--solvers", action="store_true", help="IPOPT against FATROP")
     parser.add_argument("--codegen", choices=("off", "on"), default="off", help="with --solvers")
+    parser.add_argument("--field", help="one field of solve_time.py instead of all three")
+    parser.add_argument("--timeout", type=float, help="seconds one run may take (then it fails)")
     args = parser.parse_args(argv)
     configs = solver_configs(args.codegen) if args.solvers else CONFIGS
+    if args.field:
+        configs = {name: [*options, "--field", args.field] for name, options in configs.items()}
     reference = next(iter(configs))
     runs: dict[str, list[tuple[Path, list[str]]]] = {
         name: [(ROOT, options)] for name, options in configs.items()
@@ -79,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     load_start = os.getloadavg()[0]
     for i in range(args.rounds):
         for name, ((root, options),) in runs.items():
-            results[name].append(run_once(root, options))
+            results[name].append(run_once(root, options, args.timeout))
             print(f"round {i + 1}: {name}: {results[name][-1]}", file=sys.stderr)
     columns = (*KEYS, "ms_per_iteration", "iterations", "usable_share")
     table = {
