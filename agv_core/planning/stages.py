@@ -59,7 +59,13 @@ FATROP_NAMES = {
 }
 WARM_BOUND_PUSH = "warm_start_bound_push"  # IPOPT's push of a warm start: FATROP's bound_push
 FATROP_SUCCESS = 0  # FATROP's return flag of a converged solve
+# FATROP 1.1.8 returns flag 1 for its two other exits, an acceptable point (tol_acceptable held
+# for acceptable_iter iterations) and max_iter; the steps taken tell them apart.
+FATROP_NOT_CONVERGED = 1
+# Largest constraint violation of an acceptable point: IPOPT's acceptable_constr_viol_tol.
+ACCEPTABLE_VIOLATION = 1e-2
 SUCCEEDED = "Solve_Succeeded"
+ACCEPTABLE = "Solved_To_Acceptable_Level"
 ITERATIONS_EXCEEDED = "Maximum_Iterations_Exceeded"
 
 
@@ -318,7 +324,9 @@ class FatropSolver:
     ``Solve_Succeeded`` only if FATROP reports success *and* the answer is finite, its rows
     hold to ``feasible_tol`` and its copies agree (a failed FATROP solve may return zeros);
     one that used up ``max_iter`` is ``Maximum_Iterations_Exceeded`` (the caller judges its
-    constraint violation as for IPOPT); anything else is ``FATROP_Failed (flag ...)``.
+    constraint violation as for IPOPT); one that stopped earlier at an acceptable point
+    (finite, rows within IPOPT's acceptable 1e-2) ``Solved_To_Acceptable_Level``; anything
+    else is ``FATROP_Failed (flag ...)``.
     """
 
     def __init__(
@@ -376,13 +384,17 @@ class FatropSolver:
 
     def _status(self, raw: Mapping[str, object], out: Mapping, violation: float, steps: int) -> str:
         finite = all(np.all(np.isfinite(out[k])) for k in ("x", "f", "g"))
-        if raw.get("return_status") == FATROP_SUCCESS and finite:
+        flag = raw.get("return_status")
+        capped = steps >= int(self.options.get("max_iter", math.inf))
+        if flag == FATROP_SUCCESS and finite:
             if violation <= self.feasible_tol:
                 return SUCCEEDED
             return "FATROP_Succeeded_Infeasible"
-        if steps >= int(self.options.get("max_iter", math.inf)):
+        if capped:
             return ITERATIONS_EXCEEDED
-        return f"FATROP_Failed (flag {raw.get('return_status')})"
+        if flag == FATROP_NOT_CONVERGED and finite and violation <= ACCEPTABLE_VIOLATION:
+            return ACCEPTABLE
+        return f"FATROP_Failed (flag {flag})"
 
 
 def _violation(answer: Mapping[str, ca.DM], args: Mapping[str, np.ndarray]) -> float:
