@@ -36,7 +36,6 @@ import casadi as ca
 import numpy as np
 
 from agv_core.planning.ocp import MultiPhaseOCP
-from agv_core.planning.transcription import _blocks
 from agv_core.vehicle.planning_model import N_CONTROL, N_STATE
 
 LOG = logging.getLogger("agv_core.planning")
@@ -132,8 +131,9 @@ class StagedOCP:
         self.ocp = ocp
         s = ocp.shape
         self.N = s.n_phases * s.intervals
-        b = _blocks(ocp.layout.sizes)
-        self._w = _WIndex(b["X"].start, b["Z"].start, b["durations"].start, b["slack"].start)
+        sizes = ocp.layout.sizes  # w = [X, Z, durations, slack] (``DecisionLayout``)
+        starts = dict(zip(sizes, np.cumsum([0, *sizes.values()])[:-1].tolist(), strict=True))
+        self._w = _WIndex(starts["X"], starts["Z"], starts["durations"], starts["slack"])
         stages = self._variables()
         self.source = np.array(stages.source)
         self.primary = np.array([stages.primary[j] for j in range(ocp.n_w)])
