@@ -159,7 +159,7 @@ def solver_key(settings: PlannerSettings, shape: OCPShape, warm: bool, symbolic:
     s = settings
     options = tuple(ipopt_dict(s, warm).items())
     cap = s.warm_solve_time_cap if warm else s.solve_time_cap
-    return SolverKey(shape, warm, options, cap, s.budget, symbolic, s.codegen)
+    return SolverKey(shape, warm, options, cap, s.budget, symbolic, s.codegen, s.solver)
 
 
 # ----- all candidates of one step -----
