@@ -11,6 +11,7 @@ from functools import cached_property
 
 import numpy as np
 import shapely
+import shapely.affinity
 
 from agv_core.regions.feasibility import (
     bounding,
@@ -21,6 +22,7 @@ from agv_core.regions.feasibility import (
 )
 from agv_core.regions.margin import erode, fov_wedge, free_polygon
 from agv_core.regions.merge import merge_pieces, pair_openings
+from agv_core.regions.origin import shifted, sweep_origin
 from agv_core.regions.partition import Cell, partition
 from agv_core.regions.sequences import direction_score, rank_sequences, shortest_paths
 from agv_core.regions.settings import RegionSettings
@@ -31,6 +33,7 @@ from agv_core.sensing.lidar import Scan
 __all__ = ["process"]
 
 TURN_STEP = 2.0  # [m]: spacing of the points of the reach test's braking turns
+NEAR_TOL = 0.05  # [m]: sub-regions this much farther from the sensor count as as near
 
 
 def _rotation(heading: float) -> np.ndarray:
@@ -106,6 +109,18 @@ def _first(cells: Sequence[Cell]) -> int | None:
     if ahead:
         return min(ahead, key=lambda i: _near_depth(cells[i], 0.0))
     return min(range(len(cells)), key=lambda i: float(np.hypot(*cells[i].vertices.T).min()))
+
+
+def _nearest(cells: Sequence[Cell]) -> int | None:
+    """The sub-region nearest to the sensor (sensor frame); of those within NEAR_TOL of it, the
+    one that holds the heading from the sweep's origin, else the largest: with the sweep started
+    beside the truck (``origin``) the truck stands in it, or just outside the safe area."""
+    if not cells:
+        return None
+    sensor = shapely.Point(0.0, 0.0)
+    gaps = [shapely.Polygon(c.vertices).distance(sensor) for c in cells]
+    near = [i for i, g in enumerate(gaps) if g <= min(gaps) + NEAR_TOL]
+    return min(near, key=lambda i: (not _contains_angle(cells[i], 0.0), -cells[i].area, i))
 
 
 def _near_depth(cell: Cell, angle: float) -> float:
@@ -311,12 +326,16 @@ def process(
         range_offset=distance,
     )
     safe = erode(free_polygon(boundary.ring, fov, cyclic), distance, settings.mitre_limit)
-    pieces = partition(safe, boundary.chords, 0.0, fov, cyclic)
+    origin = sweep_origin(safe)
+    moved = bool(np.any(origin))
+    around = shapely.affinity.translate(safe, -origin[0], -origin[1]) if moved else safe
+    pieces = partition(around, boundary.chords - origin, 0.0, fov, cyclic)
     cells, nb = merge_pieces(pieces, settings.merge_loss)
     cells, nb = pair_openings(cells, nb, np.deg2rad(settings.max_chord_deg))
+    cells = shifted(cells, origin)
+    first = _nearest(cells) if moved else _first(cells)
     openings = [i for i, c in enumerate(cells) if c.kind == "opening"]
     feasible = _feasible(cells, openings, radius)
-    first = _first(cells)
     paths = {} if first is None else shortest_paths(nb, first)
     feasible = _reachable_through(cells, paths, feasible, settings, speed, accel, params.range)
     sequences = rank_sequences(

@@ -16,6 +16,14 @@ The returns are turned into a conservative boundary of the seen free space, in t
    return: the staircase point goes one ray spacing (r sin(eps)) nearer still, which covers
    silhouette faces up to 45 deg from square to the ray. The edge from it out to the farther
    return is a shadow edge.
+   A grazing straight surface (a wall along a corridor) is the exception: its returns differ
+   by many ray spacings, but three in a row lie on one line (within ``simplify_tol``). There
+   neighbouring returns of the line are one surface, neither a jump nor a staircase, and each
+   return is moved one more ray spacing r sin(eps) towards the sensor, square to the surface:
+   a corner of 90 deg or blunter hidden between two rays, its face square to the surface,
+   reaches no farther out before the farther ray would see it. Without this the staircase
+   points and shadow edges, each pushed back by the margin, cut notches into a corridor's band
+   at every ray, down to a few centimetres of it.
 3. Each run is simplified on its own by Douglas-Peucker with tolerance ``simplify_tol``, so the
    simplified line stays within that tolerance of the returns.
 4. Rays with no hit lie on the range; their arc is replaced by chords between grid angles
@@ -82,6 +90,49 @@ def _remove_peeks(depth: np.ndarray, cyclic: bool) -> np.ndarray:
     return np.where(peak, np.maximum(prev, nxt), depth)
 
 
+def _straight_pairs(points: np.ndarray, hit: np.ndarray, cyclic: bool, tol: float) -> np.ndarray:
+    """Per ray k, whether the returns of rays k and k + 1 lie on one straight surface: one of
+    them lies within ``tol`` of the line through its two neighbours (three returns in a row
+    on a line, to within the simplification tolerance). ``tol`` = 0: none."""
+    n = len(points)
+    straight = np.zeros(n, dtype=bool)
+    if tol <= 0.0 or n < 3:
+        return straight
+    prev, nxt = np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)
+    chord, rel = nxt - prev, points - prev
+    length = np.hypot(chord[:, 0], chord[:, 1])
+    off = np.abs(chord[:, 0] * rel[:, 1] - chord[:, 1] * rel[:, 0])  # distance x length
+    middle = (off <= tol * length) & (length > 1e-9) & hit & np.roll(hit, 1) & np.roll(hit, -1)
+    if not cyclic:
+        middle[[0, -1]] = False
+    straight = middle | np.roll(middle, -1)  # the pair (k, k + 1) around a middle k or k + 1
+    straight &= hit & np.roll(hit, -1)
+    if not cyclic:
+        straight[-1] = False
+    return straight
+
+
+def _inset(points: np.ndarray, straight: np.ndarray, resolution: float) -> np.ndarray:
+    """The returns of straight pairs moved towards the sensor, square to their surface, by one
+    ray spacing r sin(eps) of each: a corner hidden between two rays on a grazing surface, its
+    face square to the surface, reaches at most that far out before the farther ray sees it."""
+    n = len(points)
+    on = straight | np.roll(straight, 1)
+    if not on.any():
+        return points
+    idx = np.arange(n)
+    ahead = np.where(straight, (idx + 1) % n, idx)
+    behind = np.where(np.roll(straight, 1), (idx - 1) % n, idx)
+    d = points[ahead] - points[behind]
+    normal = np.column_stack([d[:, 1], -d[:, 0]])
+    norm = np.hypot(normal[:, 0], normal[:, 1])
+    normal = normal / np.where(norm > 0.0, norm, 1.0)[:, None]
+    towards = np.einsum("ij,ij->i", normal, points) > 0.0  # the normal points away from us
+    normal[towards] *= -1.0
+    shift = np.hypot(points[:, 0], points[:, 1]) * np.sin(resolution)
+    return np.where(on[:, None] & (norm[:, None] > 0.0), points + shift[:, None] * normal, points)
+
+
 def _staircase(
     angle: np.ndarray,
     depth: np.ndarray,
@@ -89,9 +140,11 @@ def _staircase(
     cyclic: bool,
     resolution: float,
     steep: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    straight: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Between runs, and between returns of a run that differ by more than ``steep`` ray
-    spacings, add a point on the farther ray a ray spacing nearer than the nearer return."""
+    spacings and do not lie on one straight surface (``straight``), add a point on the farther
+    ray a ray spacing nearer than the nearer return. Also returns each point's ray, or -1."""
     n = len(depth)
     nxt = np.roll(np.arange(n), -1)
     nearer_is_next = depth[nxt] < depth
@@ -103,14 +156,15 @@ def _staircase(
     between_runs = labels != labels[nxt]
     q_depth = np.where(between_runs, q_depth - spacing, q_depth)
     q_label = np.where(nearer_is_next, labels[nxt], labels)
-    q_valid = between_runs | (np.abs(depth - depth[nxt]) > steep * spacing)
+    q_valid = between_runs | ((np.abs(depth - depth[nxt]) > steep * spacing) & ~straight)
     if not cyclic:
         q_valid[-1] = False
     a = np.column_stack([angle, q_angle]).ravel()
     d = np.column_stack([depth, q_depth]).ravel()
     lab = np.column_stack([labels, q_label]).ravel()
+    ray = np.column_stack([np.arange(n), np.full(n, -1)]).ravel()
     keep = np.column_stack([np.ones(n, bool), q_valid]).ravel()
-    return a[keep], d[keep], lab[keep]
+    return a[keep], d[keep], lab[keep], ray[keep]
 
 
 def _chord_angles(a0: float, a1: float, step: float) -> np.ndarray:
@@ -230,15 +284,21 @@ def free_boundary(
         settings.jump_threshold,
         settings.jump_factor * np.minimum(depth, np.roll(depth, -1)) * np.sin(resolution),
     )
-    labels = _run_labels(depth, hit, cyclic, thr)
-    a, d, lab = _staircase(offsets, depth, labels, cyclic, resolution, settings.steep_factor)
+    steep = np.abs(depth - np.roll(depth, -1)) > settings.steep_factor * np.minimum(
+        depth, np.roll(depth, -1)
+    ) * np.sin(resolution)
+    straight = steep & _straight_pairs(_polar(offsets, depth), hit, cyclic, settings.simplify_tol)
+    labels = _run_labels(depth, hit, cyclic, np.where(straight, np.inf, thr))
+    a, d, lab, ray = _staircase(
+        offsets, depth, labels, cyclic, resolution, settings.steep_factor, straight
+    )
     is_hit = d < range_max
     if cyclic and len(lab) > 1:
         change = np.flatnonzero((lab != np.roll(lab, 1)) | (is_hit != np.roll(is_hit, 1)))
         if len(change):
             shift = change[0]
             a = np.concatenate([a[shift:], a[:shift] + 2.0 * np.pi])
-            d, lab, is_hit = (np.roll(v, -shift) for v in (d, lab, is_hit))
+            d, lab, is_hit, ray = (np.roll(v, -shift) for v in (d, lab, is_hit, ray))
     step = np.deg2rad(settings.max_chord_deg)
     reach = range_max * (1.0 - np.tan(0.5 * resolution))  # pulled in like the returns
     if cyclic and len(d) and not is_hit.any():
@@ -248,6 +308,10 @@ def free_boundary(
         return Boundary(ring, (), np.stack([arc, np.roll(arc, -1, axis=0)], axis=1))
     block_key = lab * 2 + is_hit
     points = _polar(a, d)
+    if straight.any():
+        inset = _inset(_polar(offsets, depth), straight, resolution)
+        on_ray = ray >= 0
+        points[on_ray] = inset[ray[on_ray]]
     pieces: list[np.ndarray] = []
     run_index: list[int] = []
     arc_index: list[int] = []
