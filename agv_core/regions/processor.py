@@ -1,6 +1,8 @@
 """The LIDAR data processor: scan -> safe region (paper section 2, Figs. 2-4).
 
 line simplification -> safety margin -> partition into sub-regions -> feasibility -> sequences.
+The partition is swept from the sensor, or from a point just inside the safe area when the truck
+stands on its edge (``origin``).
 """
 
 from __future__ import annotations
