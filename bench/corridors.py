@@ -6,8 +6,11 @@ one kind and width differ in the start: speed (``--speeds``) and distance of the
 from the right-hand wall (``--gaps``; 1.75 m is the processor's erosion distance). Success is
 ``reached``; the interval is the 95 % Wilson score interval (``app.sweep.stats.wilson``).
 
-    .venv/bin/python bench/corridors.py [--widths 4 4.5 5.5 7] [--speeds 6 10] \
-        [--gaps 1.75 2.5] [--modes variable constant] [--workers 1] [--json out.json]
+    .venv/bin/python bench/corridors.py [--kinds straight s_bend corner] [--widths 4.5 5.5 7 9]
+        [--speeds 6 10] [--gaps 1.75 2.5] [--modes variable constant] [--workers 1]
+        [--json out.json]
+
+prints one JSON line per run and the Markdown table of docs/benchmark.md, "Corridors".
 """
 
 from __future__ import annotations
@@ -59,7 +62,7 @@ def table(rows: list[dict[str, object]]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
-    parser.add_argument("--widths", nargs="+", type=float, default=[4.0, 4.5, 5.5, 7.0])
+    parser.add_argument("--widths", nargs="+", type=float, default=[4.5, 5.5, 7.0, 9.0])
     parser.add_argument("--speeds", nargs="+", type=float, default=[6.0, 10.0])
     parser.add_argument("--gaps", nargs="+", type=float, default=[1.75, 2.5])
     parser.add_argument("--modes", nargs="+", default=["variable", "constant"])

@@ -7,6 +7,7 @@ import pytest
 
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.corridors import CorridorSpec, make_corridor
+from agv_core.sim.scenario import Goal, Obstacle, Scenario, Start, dumps, parse
 from agv_core.vehicle.params import VehicleParams
 
 
@@ -25,3 +26,26 @@ def test_variable_speed_drives_the_corridor_to_its_end(kind, width, speed):
     assert s["outcome"] == "reached"
     assert s["min_clearance_m"] > 0.0
     assert s["min_rear_fz_n"] > VehicleParams().F_z_threshold
+
+
+def test_the_road_with_a_parked_car_is_driven_without_a_fallback():
+    """roads-notes.md: a 10.5 m road (edges as thin strips at y = -1.75 and 8.75), the front
+    axle 1.75 m above the lower edge at 22 m/s, a parked car at x 27.7-32.3, y 2.45-4.55 and
+    the goal 83 m ahead. The band below the car is open all the way, so every replan has an
+    OCP to solve and the truck drives past the car."""
+
+    def strip(x0: float, x1: float, y0: float, y1: float) -> Obstacle:
+        return Obstacle(vertices=((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+
+    edges = [strip(x, x + 40.0, y, y + 0.3) for x in range(0, 160, 40) for y in (-2.05, 8.75)]
+    road = Scenario(
+        "roads_notes",
+        Start(16.7, 0.0, 0.0, 22.0),
+        Goal(99.7, 0.0, 0.0, 5.0),
+        (*edges, strip(27.7, 32.3, 2.45, 4.55)),
+        max_time=30.0,
+    )
+    s = Simulation(parse(dumps(road)), "variable").run()
+    assert s["outcome"] == "reached"
+    assert s["fallbacks"] == 0
+    assert s["min_clearance_m"] > 0.0
