@@ -43,6 +43,7 @@ from agv_core.planning.plan import Candidate, Goal, Plan, PlanningState
 from agv_core.planning.settings import PlannerSettings, horizon_floor, ipopt_dict
 from agv_core.planning.solution import CollocatedSolution, commands_from, exact_commands, sample
 from agv_core.planning.solver_cache import SolverCache, SolverKey
+from agv_core.planning.stoplines import heading_weights
 from agv_core.planning.warmstart import Guess, best_guess, cold_guess
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
@@ -348,7 +349,9 @@ class Planner:
             and self._continues_executed(guess.source)
         )
         key = self._key(shape, warm)
-        stop = far_lines(rows[-1]) if closed and s.mode == "variable" else None
+        stop = None
+        if closed and s.mode == "variable":
+            stop = heading_weights(far_lines(rows[-1]), rows[-1], float(step.xi0[2]))
         params = OCPParameters(
             step.xi0,
             step.goal,
