@@ -18,8 +18,8 @@ def _run(kind: str, width: float, speed: float) -> dict:
 
 @pytest.mark.parametrize(
     ("kind", "width", "speed"),
-    [("straight", 7.0, 10.0), ("straight", 9.0, 6.0), ("s_bend", 7.0, 6.0), ("s_bend", 9.0, 6.0),
-     ("corner", 9.0, 10.0)],
+    [("straight", 4.5, 6.0), ("straight", 5.5, 10.0), ("straight", 7.0, 10.0),
+     ("straight", 9.0, 6.0), ("s_bend", 7.0, 6.0), ("s_bend", 9.0, 6.0), ("corner", 9.0, 10.0)],
 )  # fmt: skip
 def test_variable_speed_drives_the_corridor_to_its_end(kind, width, speed):
     s = _run(kind, width, speed)
