@@ -27,6 +27,7 @@ from agv_core.planning.plan import Candidate, Goal, PlanningState
 from agv_core.planning.settings import PlannerSettings, horizon_floor, ipopt_dict
 from agv_core.planning.solution import CollocatedSolution, sample
 from agv_core.planning.solver_cache import SolverCache, SolverKey
+from agv_core.planning.stoplines import heading_weights
 from agv_core.planning.warmstart import Guess, best_guess, cold_guess
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
@@ -265,8 +266,9 @@ def pose(
 
     The guess is the cold polyline (``cold``) or the best of the previous step's solutions.
     A sequence that ends in a closed sub-region (``closed``) must end where the truck can
-    still brake to rest before that sub-region's far lines (``far_lines``); in variable-speed
-    mode only (at constant speed the truck cannot brake).
+    still brake to rest before that sub-region's far lines (``far_lines``), each weighted by
+    how squarely the truck heads at it (``stoplines.heading_weights``); in variable-speed mode
+    only (at constant speed the truck cannot brake).
     """
     s = step.settings
     shape = shape_of(s, sequence, float(step.xi0[IU]))
@@ -275,7 +277,9 @@ def pose(
     guess = cold_guess(ocp, step.xi0, rows, step.goal, s) if cold else _guess(ocp, step, rows)
     warm = s.warm_start_duals and guess.kind == "shifted" and _continues_executed(step, guess)
     key = solver_key(s, shape, warm, solvers.symbolic)
-    stop = far_lines(rows[-1]) if closed and s.mode == "variable" else None
+    stop = None
+    if closed and s.mode == "variable":
+        stop = heading_weights(far_lines(rows[-1]), rows[-1], float(step.xi0[2]))
     params = OCPParameters(
         xi0=step.xi0,
         goal=step.goal,
