@@ -67,7 +67,7 @@ def test_steering_alone_collides_with_the_chicane(runs):
 
 def test_combined_control_plans_the_slow_down_and_clears_the_chicane(runs):
     """The paper's variable-speed truck slows to about 10 m/s, clears the field with every tire
-    loaded, and speeds up again; here the OCP plans that slow-down itself (no fallback)."""
+    loaded, and speeds up again; here the OCP plans that slow-down itself (at most one fallback)."""
     idle = runs[0]
     s = summary(idle, "variable")
     assert s["outcome"] == "reached"
