@@ -183,7 +183,10 @@ def make_corridor(spec: CorridorSpec) -> Scenario:
         name=spec.name,
         start=Start(0.0, round(start_offset(spec), DECIMALS), 0.0, float(spec.start_speed)),
         goal=Goal(
-            round(float(end[0]), DECIMALS), round(float(end[1]), DECIMALS), approach, tolerance
+            round(float(end[0]), DECIMALS),
+            round(float(end[1]), DECIMALS),
+            approach_deg=approach,
+            tolerance=tolerance,
         ),
         obstacles=obstacles,
         max_time=max_time,

@@ -327,12 +327,14 @@ def parse(text: str, source: str = "<scenario>", default_name: str = "scenario")
     return scenario
 
 
-def _vertex_count(obstacle: Obstacle) -> int:
-    return len(obstacle.vertices) if obstacle.vertices is not None else CIRCLE_SIDES
+def _vertex_count(polygon: object) -> int:
+    """The vertices one obstacle counts for the limits and a scan: a polygon's (list of points,
+    as read or as kept), else a circle's CIRCLE_SIDES."""
+    return len(polygon) if isinstance(polygon, (list, tuple)) else CIRCLE_SIDES
 
 
 def _check_scan_work(scenario: Scenario, source: str) -> None:
-    vertices = sum(_vertex_count(o) for o in scenario.obstacles)
+    vertices = sum(_vertex_count(o.vertices) for o in scenario.obstacles)
     rays = scenario.lidar.n_rays
     if rays * vertices > LIMITS.lidar_work:
         raise ScenarioError(
@@ -407,12 +409,7 @@ def _obstacles(source: str, raw: Any) -> tuple[Obstacle, ...]:
         raise ScenarioError(source, "obstacles", "must be an array of tables ([[obstacles]])")
     if len(raw) > LIMITS.obstacles:
         raise ScenarioError(source, "obstacles", f"more than {LIMITS.obstacles} ({len(raw)})")
-    vertices = sum(
-        len(o["polygon"])
-        if isinstance(o, Mapping) and isinstance(o.get("polygon"), list)
-        else CIRCLE_SIDES
-        for o in raw
-    )
+    vertices = sum(_vertex_count(o.get("polygon") if isinstance(o, Mapping) else None) for o in raw)
     if vertices > LIMITS.total_vertices:
         raise ScenarioError(
             source, "obstacles", f"more than {LIMITS.total_vertices} vertices in all ({vertices})"

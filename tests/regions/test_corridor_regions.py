@@ -11,12 +11,12 @@ from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
 from agv_core.planning.settings import PlannerSettings
-from agv_core.regions import RegionSettings, process
+from agv_core.regions import process
 from agv_core.regions.sequences import shortest_paths
 from agv_core.sensing import ObstacleSet, box, scan
 from agv_core.sim.corridors import CorridorSpec, walls
+from tests.regions.truck import SETTINGS
 
-SETTINGS = RegionSettings()
 EROSION = SETTINGS.margin + SETTINGS.simplify_tol  # 1.75 m
 EPS = math.radians(0.5)  # the default LIDAR's ray spacing
 
@@ -55,7 +55,7 @@ def test_the_band_between_grazing_walls_stays_one_connected_band(width, side, he
     y = -(half - EROSION) * (1.0 - side)  # from the right-hand edge of the band to the axis
     pose = (0.0, y, math.radians(heading_deg))
     obstacles = walls(CorridorSpec(free_width=width, length=120.0))
-    region = process(scan(pose, ObstacleSet.from_polygons(obstacles)), goal=(200.0, 0.0))
+    region = process(scan(pose, ObstacleSet.from_polygons(obstacles)), SETTINGS, goal=(200.0, 0.0))
     points = _band_points(half, y, 95.0)
     assert points, "the geometry leaves no band to check"
     paths = shortest_paths([s.neighbours for s in region.sub_regions], region.first)
@@ -72,7 +72,7 @@ def test_a_truck_on_the_margin_is_in_its_first_sub_region(width, offset):
     straight ahead, 1-5 m on, lies within the planner's tolerated slack (0.25 m,
     ``max_region_violation``) of the first sub-region, which leads on along the band."""
     obstacles, pose = _straight(width, EROSION + offset)
-    region = process(scan(pose, ObstacleSet.from_polygons(obstacles)), goal=(200.0, 0.0))
+    region = process(scan(pose, ObstacleSet.from_polygons(obstacles)), SETTINGS, goal=(200.0, 0.0))
     first = Polygon(region.sub_regions[region.first].vertices)
     for x in (1.0, 2.0, 3.0, 4.0, 5.0):
         assert first.distance(Point(x, pose[1])) <= PlannerSettings().max_region_violation
@@ -92,7 +92,10 @@ def test_the_road_with_a_parked_car_leads_past_it_to_an_opening():
     car = box((30.0, 3.5), 4.6, 2.1)
     pose = (16.7, 0.0, 0.0)
     region = process(
-        scan(pose, ObstacleSet.from_polygons([*strips, car])), goal=(200.0, 0.0), speed=22.0
+        scan(pose, ObstacleSet.from_polygons([*strips, car])),
+        SETTINGS,
+        goal=(200.0, 0.0),
+        speed=22.0,
     )
     assert region.sequences
     ends = [region.sub_regions[q.opening] for q in region.sequences]

@@ -41,7 +41,7 @@ def test_the_road_with_a_parked_car_is_driven_without_a_fallback():
     road = Scenario(
         "roads_notes",
         Start(16.7, 0.0, 0.0, 22.0),
-        Goal(99.7, 0.0, 0.0, 5.0),
+        Goal(99.7, 0.0, approach_deg=0.0, tolerance=5.0),
         (*edges, strip(27.7, 32.3, 2.45, 4.55)),
         max_time=30.0,
     )
