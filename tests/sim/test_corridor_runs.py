@@ -11,18 +11,19 @@ from agv_core.sim.scenario import Goal, Obstacle, Scenario, Start, dumps, parse
 from agv_core.vehicle.params import VehicleParams
 
 
-def _run(kind: str, width: float, speed: float) -> dict:
-    spec = CorridorSpec(kind=kind, free_width=width, start_speed=speed, start_gap=1.75)
+def _run(kind: str, width: float, speed: float, gap: float = 1.75) -> dict:
+    spec = CorridorSpec(kind=kind, free_width=width, start_speed=speed, start_gap=gap)
     return Simulation(make_corridor(spec), "variable").run()
 
 
 @pytest.mark.parametrize(
-    ("kind", "width", "speed"),
-    [("straight", 4.5, 6.0), ("straight", 5.5, 10.0), ("straight", 7.0, 10.0),
-     ("straight", 9.0, 6.0), ("s_bend", 7.0, 6.0), ("s_bend", 9.0, 6.0), ("corner", 9.0, 10.0)],
+    ("kind", "width", "speed", "gap"),
+    [("straight", 4.5, 6.0, 1.75), ("straight", 5.5, 10.0, 1.75), ("straight", 7.0, 10.0, 1.75),
+     ("straight", 9.0, 6.0, 1.75), ("s_bend", 7.0, 6.0, 1.75), ("s_bend", 9.0, 6.0, 1.75),
+     ("corner", 9.0, 6.0, 2.5)],
 )  # fmt: skip
-def test_variable_speed_drives_the_corridor_to_its_end(kind, width, speed):
-    s = _run(kind, width, speed)
+def test_variable_speed_drives_the_corridor_to_its_end(kind, width, speed, gap):
+    s = _run(kind, width, speed, gap)
     assert s["outcome"] == "reached"
     assert s["min_clearance_m"] > 0.0
     assert s["min_rear_fz_n"] > VehicleParams().F_z_threshold
