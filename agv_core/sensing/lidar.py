@@ -29,6 +29,23 @@ MAX_DROPOUT = 0.9
 MAX_SEED = 2**32 - 1
 
 
+def _require_within(
+    params: LidarParams,
+    name: str,
+    low: float,
+    high: float,
+    *,
+    open_low: bool = False,
+    unit: str = "",
+) -> None:
+    """``params.name`` finite and in [low, high], or (low, high] with ``open_low``."""
+    value = getattr(params, name)
+    above = value > low if open_low else value >= low
+    if not (np.isfinite(value) and above and value <= high):
+        span = f"{'(' if open_low else '['}{low:g}, {high:g}]{unit}"
+        raise ValueError(f"LidarParams.{name}: must be in {span}, got {value}")
+
+
 @dataclass(frozen=True)
 class LidarParams:
     """R_LIDAR (m), angular resolution ε (deg) and field of view (deg, centred on the heading).
@@ -49,20 +66,10 @@ class LidarParams:
     def __post_init__(self) -> None:
         if not np.isfinite(self.range) or self.range <= 0.0:
             raise ValueError(f"LidarParams.range: must be positive, got {self.range}")
-        if not np.isfinite(self.resolution_deg) or not 0.0 < self.resolution_deg <= 45.0:
-            raise ValueError(
-                f"LidarParams.resolution_deg: must be in (0, 45], got {self.resolution_deg}"
-            )
-        if not np.isfinite(self.fov_deg) or not 0.0 < self.fov_deg <= 360.0:
-            raise ValueError(f"LidarParams.fov_deg: must be in (0, 360], got {self.fov_deg}")
-        if not np.isfinite(self.noise_std) or not 0.0 <= self.noise_std <= MAX_NOISE_STD:
-            raise ValueError(
-                f"LidarParams.noise_std: must be in [0, {MAX_NOISE_STD:g}] m, got {self.noise_std}"
-            )
-        if not np.isfinite(self.dropout) or not 0.0 <= self.dropout <= MAX_DROPOUT:
-            raise ValueError(
-                f"LidarParams.dropout: must be in [0, {MAX_DROPOUT:g}], got {self.dropout}"
-            )
+        _require_within(self, "resolution_deg", 0.0, 45.0, open_low=True)
+        _require_within(self, "fov_deg", 0.0, 360.0, open_low=True)
+        _require_within(self, "noise_std", 0.0, MAX_NOISE_STD, unit=" m")
+        _require_within(self, "dropout", 0.0, MAX_DROPOUT)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ValueError(f"LidarParams.seed: must be a whole number, got {self.seed!r}")
         if not 0 <= self.seed <= MAX_SEED:
