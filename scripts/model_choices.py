@@ -11,7 +11,7 @@ S_H, S_V (dropped against kept), each as the tire and steady-state numbers it ch
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import fsolve
@@ -28,23 +28,25 @@ class Axles:
     F_zr: float
 
 
-def shifted_force(alpha: float, F_z: float, p: PacejkaLateral, front_E: bool = False) -> float:
-    """The full magic formula with S_H and S_V; ``front_E`` takes E = E_0 (1 - PEY3) sign(x)."""
+def shifted_force(alpha: float, F_z: float, p: PacejkaLateral) -> float:
+    """The full magic formula, with the shifts S_H and S_V the code drops: F(alpha + S_H) + S_V
+    (``lateral_force`` takes the sign in E from its argument, x = alpha + S_H, as the full
+    formula does)."""
     dfz = (F_z - p.FZ0) / p.FZ0
     x = alpha + p.PHY1 + p.PHY2 * dfz
-    C = p.PCY1
-    D = (p.PDY1 + p.PDY2 * dfz) * F_z
-    B = float(cornering_stiffness(F_z, p)) / (C * D)
-    E0 = p.PEY1 + p.PEY2 * dfz
-    E = E0 * (1.0 - p.PEY3) * np.sign(x) if front_E else E0 * (1.0 - p.PEY3 * np.sign(x))
-    S_V = (p.PVY1 + p.PVY2 * dfz) * F_z
-    return D * math.sin(C * math.atan(B * x - E * (B * x - math.atan(B * x)))) + S_V
+    return float(lateral_force(x, F_z, p)) + (p.PVY1 + p.PVY2 * dfz) * F_z
 
 
 def authors_front_E(alpha: float, F_z: float, p: PacejkaLateral) -> float:
-    """The front curvature of the authors' formula without the shifts, to isolate E alone."""
-    no_shift = PacejkaLateral(**{**vars(p), "PHY1": 0.0, "PHY2": 0.0, "PVY1": 0.0, "PVY2": 0.0})
-    return shifted_force(alpha, F_z, no_shift, front_E=True)
+    """The authors' front curve without the shifts, to isolate its E = E_0 (1 - PEY3) sgn(alpha).
+
+    For positive slip that is the standard E_0 (1 - PEY3 sgn(alpha)); for negative slip it is
+    -E_0 (1 - PEY3), which is the standard E with PEY1, PEY2 and PEY3 negated.
+    """
+    if alpha >= 0.0:
+        return float(lateral_force(alpha, F_z, p))
+    flipped = replace(p, PEY1=-p.PEY1, PEY2=-p.PEY2, PEY3=-p.PEY3)
+    return float(lateral_force(alpha, F_z, flipped))
 
 
 def peak(force, F_z: float, sign: float) -> float:
