@@ -211,18 +211,25 @@ def _rk4(f: ca.Function, state: ca.SX, us: ca.SX, n_total: ca.SX, h: float) -> c
     return state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def step_function(p: PlantParams) -> ca.Function:
-    """``step(x, u, n_total) -> (x_next, F_z_min, outputs)``: ``p.substeps`` RK4 steps of ``p.dt``.
-
-    ``F_z_min`` is each tire's smallest load over the substeps (lift-off detection); inputs are
-    held over the call.
-    """
+def _symbolic_model(p: PlantParams) -> tuple[Any, Any, Any, Any, ca.Function, ca.Function]:
+    """(x, u, n_total symbols, the outputs at them, f(x, u, n_total) -> dx/dt, loads(x) -> the
+    four tire loads): what both forms of the step are built from."""
     xs = ca.SX.sym("x", N_STATE)
     us = ca.SX.sym("u", len(INPUT_NAMES))
     n_total = ca.SX.sym("n_total")
     derivative, outputs = rhs_and_outputs(xs, us, n_total, p)
     f = ca.Function("f", [xs, us, n_total], [derivative])
     loads = ca.Function("loads", [xs], [outputs[:4]])
+    return xs, us, n_total, outputs, f, loads
+
+
+def step_function(p: PlantParams) -> ca.Function:
+    """``step(x, u, n_total) -> (x_next, F_z_min, outputs)``: ``p.substeps`` RK4 steps of ``p.dt``.
+
+    ``F_z_min`` is each tire's smallest load over the substeps (lift-off detection); inputs are
+    held over the call.
+    """
+    xs, us, n_total, outputs, f, loads = _symbolic_model(p)
     h = p.dt
     state = x0 = ca.SX.sym("x0", N_STATE)
     fz_min = loads(x0)
@@ -245,12 +252,7 @@ def folded_step_function(p: PlantParams) -> ca.Function:
     (``fold``) instead of unrolled: the same operations in the same order, so the same numbers
     bit for bit, but generated C a sixtieth the size (seconds to compile, not minutes). Slower
     interpreted (MX), so it is the form that gets compiled."""
-    xs = ca.SX.sym("x", N_STATE)
-    us = ca.SX.sym("u", len(INPUT_NAMES))
-    n_total = ca.SX.sym("n_total")
-    derivative, outputs = rhs_and_outputs(xs, us, n_total, p)
-    f = ca.Function("f", [xs, us, n_total], [derivative])
-    loads = ca.Function("loads", [xs], [outputs[:4]])
+    xs, us, n_total, outputs, f, loads = _symbolic_model(p)
     h = p.dt
     carried = ca.SX.sym("x_and_fz_min", N_STATE + 4)  # the state and the smallest loads so far
     state = _rk4(f, carried[:N_STATE], us, n_total, h)
