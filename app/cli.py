@@ -30,19 +30,17 @@ def _simulate(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"agv simulate: {exc}", file=sys.stderr)
         return 2
-    from app.simulate import OutputError, check_out, simulate  # CasADi, once the input is good
+    from app.simulate import OutputError, simulate  # CasADi, once the input is good
 
-    try:
-        check_out(args.out)
-    except OutputError as exc:
-        print(f"agv simulate: --out: {exc}", file=sys.stderr)
-        return 2
     if args.budget is not None:
         scenario = scenario.with_planner(budget=args.budget)
     modes = ["variable", "constant"] if args.mode == "both" else [args.mode]
     bar = not args.quiet and sys.stderr.isatty()
     try:
         summaries = simulate(scenario, modes, args.out, bar=bar, report=not args.quiet)
+    except OutputError as exc:  # checked before the first solve
+        print(f"agv simulate: --out: {exc}", file=sys.stderr)
+        return 2
     except OSError as exc:
         print(f"agv simulate: cannot write results: {exc}", file=sys.stderr)
         return 2

@@ -111,8 +111,20 @@ def simulate(
     ``bar``: a progress bar on stderr while a mode runs; ``report``: one line on stderr when a
     mode ends.
     """
-    check_out(out)
-    clear_earlier(out)
+    created = not out.exists()
+    try:
+        check_out(out)
+        clear_earlier(out)
+        return _run_modes(scenario, modes, out, bar=bar, report=report)
+    except BaseException:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # stopped before any result: leave no trace of the run
+        raise
+
+
+def _run_modes(
+    scenario: Scenario, modes: list[str], out: Path, *, bar: bool, report: bool
+) -> dict[str, dict]:
     traces, summaries = {}, {}
     for mode in modes:
         sim = Simulation(scenario, mode)

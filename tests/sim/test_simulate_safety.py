@@ -144,6 +144,24 @@ def test_the_first_interrupt_stops_the_run_within_2_s_leaving_whole_results(tmp_
     assert sorted(p.name for p in (out / "variable").iterdir()) == ["summary.json", "trace.csv"]
 
 
+def test_an_interrupt_before_any_result_leaves_no_out_folder(tmp_path):
+    out = tmp_path / "out"
+    run = subprocess.Popen(
+        [AGV, "simulate", str(PAPER_S1), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    while not out.exists():  # the run has started
+        assert run.poll() is None and time.monotonic() < deadline, run.communicate()
+        time.sleep(0.05)
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=30)
+    assert run.returncode == 130, err
+    assert not out.exists()
+
+
 def test_version():
     result = agv("--version")
     assert result.returncode == 0 and result.stdout.startswith("agv 0.")
