@@ -21,6 +21,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from agv_core.sensing.lidar import MAX_DROPOUT, MAX_NOISE_STD, LidarParams
 from agv_core.sim.limits import LIMITS
 from agv_core.sim.scenario import (
     U_THRESHOLD_MARGIN,
@@ -69,6 +70,10 @@ class FieldSpec:
       scenario without a U_threshold of its own gets, ``scenario.U_THRESHOLD_MARGIN``).
     - ``time_factor``, ``time_extra``: the time limit is time_factor x corridor_length /
       start_speed + time_extra [s].
+    - ``lidar_noise_std``, ``lidar_dropout``: the LIDAR's Gaussian range noise [m] and the share
+      of its rays that return nothing (``[lidar] noise_std``, ``dropout``); the noise's seed
+      follows from (``seed``, ``index``), so a field sees the same scans at every start speed
+      and on every rerun.
     - ``planner_overrides``: more ``[planner]`` settings of the scenario files, as (key, value)
       pairs (docs/scenarios.md), e.g. cost weights, or wall-time caps lifted so that runs do not
       depend on machine load; a ``U_threshold`` here replaces the one from the margin.
@@ -89,6 +94,8 @@ class FieldSpec:
     time_factor: float = 2.0
     time_extra: float = 10.0
     goal_tolerance: float = 15.0
+    lidar_noise_std: float = 0.0
+    lidar_dropout: float = 0.0
     planner_overrides: tuple[tuple[str, float | int | bool], ...] = ()
 
     def __post_init__(self) -> None:
@@ -139,6 +146,9 @@ def _check_spec(s: FieldSpec) -> None:
     for name in ("density", "goal_clear", "u_threshold_margin", "time_extra"):
         if getattr(s, name) < 0:
             raise FieldSpecError(name, f"must be >= 0, got {getattr(s, name)!r}")
+    for name, top in (("lidar_noise_std", MAX_NOISE_STD), ("lidar_dropout", MAX_DROPOUT)):
+        if not 0.0 <= getattr(s, name) <= top:
+            raise FieldSpecError(name, f"must be within [0, {top:g}], got {getattr(s, name)!r}")
     if s.size_max < s.size_min:
         raise FieldSpecError("size_max", f"must be >= size_min ({s.size_min}), got {s.size_max}")
     _check_limits(s)
@@ -287,6 +297,16 @@ def _planner(spec: FieldSpec) -> tuple[tuple[str, float | int | bool], ...]:
     return tuple(sorted(settings.items()))
 
 
+def _lidar(spec: FieldSpec) -> LidarParams:
+    """The default LIDAR, with the spec's noise seeded by the field alone."""
+    if spec.lidar_noise_std == 0.0 and spec.lidar_dropout == 0.0:
+        return LidarParams()
+    state = np.random.SeedSequence((spec.seed, spec.index)).generate_state(1, dtype=np.uint32)
+    return LidarParams(
+        noise_std=spec.lidar_noise_std, dropout=spec.lidar_dropout, seed=int(state[0])
+    )
+
+
 def _scenario(spec: FieldSpec, obstacles: tuple[Obstacle, ...]) -> Scenario:
     return Scenario(
         name=spec.name,
@@ -295,6 +315,7 @@ def _scenario(spec: FieldSpec, obstacles: tuple[Obstacle, ...]) -> Scenario:
             float(spec.corridor_length), 0.0, approach_deg=0.0, tolerance=float(spec.goal_tolerance)
         ),
         obstacles=obstacles,
+        lidar=_lidar(spec),
         planner=_planner(spec),
         max_time=spec.time_limit,
     )

@@ -6,6 +6,8 @@ import argparse
 import math
 import signal
 import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -31,6 +33,34 @@ GENERATOR_OPTIONS = {
     "start_clear": ("--start-clear", "obstacle-free length after the start [m]"),
     "goal_clear": ("--goal-clear", "obstacle-free length before the goal [m]"),
     "goal_tolerance": ("--goal-tolerance", "reach radius of the goal [m]"),
+    "lidar_noise_std": ("--lidar-noise-std", "LIDAR range noise, standard deviation [m]"),
+    "lidar_dropout": ("--lidar-dropout", "share of LIDAR rays that return nothing"),
+}
+DEFAULT_SPEEDS = "10,15,20,25"
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named kind of field: generator settings (FieldSpec fields) and start speeds, each
+    replaced by the option given on the command line. docs/benchmark.md has their rates."""
+
+    about: str
+    speeds: str
+    generator: Mapping[str, float]
+
+
+PRESETS = {
+    "dense": Preset(
+        "obstacles close together: steering alone fails most runs at 20 m/s",
+        "15,20,25,29",
+        {"density": 30.0},
+    ),
+    "noisy": Preset(
+        "fields twice as dense as the default, seen by a LIDAR with 0.3 m range noise and "
+        "a tenth of its rays dropped",
+        DEFAULT_SPEEDS,
+        {"density": 4.0, "lidar_noise_std": 0.3, "lidar_dropout": 0.1},
+    ),
 }
 
 
@@ -55,7 +85,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=0, help="the fields' seed (default: 0)")
     parser.add_argument(
-        "--speeds", default="10,15,20,25", help="start speeds [m/s] (default: 10,15,20,25)"
+        "--speeds",
+        default=None,
+        help=f"start speeds [m/s] (default: the preset's, or {DEFAULT_SPEEDS})",
+    )
+    parser.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default=None,
+        help="a kind of field: "
+        + "; ".join(f"{name}: {p.about} (speeds {p.speeds})" for name, p in PRESETS.items())
+        + "; the options given replace the preset's",
     )
     parser.add_argument(
         "--modes", default="variable,constant", help="modes (default: variable,constant)"
@@ -94,9 +134,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             option,
             dest=name,
             type=float,
-            default=value,
+            default=None,
             metavar=option[2:].upper().replace("-", "_"),
-            help=f"{text} (default: {value:g})",
+            help=f"{text} (default: {value:g}, or the preset's)",
         )
 
 
@@ -147,8 +187,20 @@ def parse_overrides(items: list[str]) -> tuple[tuple[str, float | bool], ...]:
     return tuple(sorted(out.items()))
 
 
+def _preset(args: argparse.Namespace) -> Preset:
+    name = getattr(args, "preset", None)
+    return PRESETS[name] if name is not None else Preset("", DEFAULT_SPEEDS, {})
+
+
 def generator_spec(args: argparse.Namespace) -> FieldSpec:
-    values = {name: getattr(args, name) for name in GENERATOR_OPTIONS}
+    """The fields' FieldSpec: each option given, else the preset's value, else the default."""
+    preset, default = _preset(args), FieldSpec()
+    values = {}
+    for name in GENERATOR_OPTIONS:
+        given = getattr(args, name, None)
+        values[name] = (
+            given if given is not None else preset.generator.get(name, getattr(default, name))
+        )
     overrides = parse_overrides(args.planner)
     if args.budget != "work":
         overrides = tuple(sorted({**dict(overrides), "budget": args.budget}.items()))
@@ -173,7 +225,8 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
         raise ArgumentError(f"--workers: at most {MAX_WORKERS}, got {args.workers}")
     if args.scheduler is not None:
         _require_cluster_extra()
-    speeds, modes = parse_speeds(args.speeds), parse_modes(args.modes)
+    speeds = parse_speeds(args.speeds if args.speeds is not None else _preset(args).speeds)
+    modes = parse_modes(args.modes)
     base = generator_spec(args)
     from app.sweep.engine import SweepConfig  # the simulator's imports, once the arguments are good
 

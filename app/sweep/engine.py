@@ -96,7 +96,16 @@ def describe_generator(base: FieldSpec) -> str:
         f"{base.obstacle_count} obstacle(s) ({base.density:g} per 1000 m^2 of the "
         f"{base.zone_length:g} m obstacle zone), sizes {base.size_min:g}-{base.size_max:g} m, "
         f"box:circle:polygon {weights}, start-free {base.start_clear:g} m, goal-free "
-        f"{base.goal_clear:g} m, goal tolerance {base.goal_tolerance:g} m"
+        f"{base.goal_clear:g} m, goal tolerance {base.goal_tolerance:g} m" + _describe_noise(base)
+    )
+
+
+def _describe_noise(base: FieldSpec) -> str:
+    if base.lidar_noise_std == 0.0 and base.lidar_dropout == 0.0:
+        return ""
+    return (
+        f", LIDAR range noise {base.lidar_noise_std:g} m (standard deviation) and dropout "
+        f"{base.lidar_dropout:g}"
     )
 
 

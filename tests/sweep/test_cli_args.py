@@ -32,6 +32,8 @@ def free_port() -> int:
         (("--planner", "w_tt=1"), ("--planner", "w_tt")),
         (("--planner", "w_t"), ("--planner", "KEY=VALUE")),
         (("--budget", "cpu"), ("--budget", "cpu")),
+        (("--preset", "sparse"), ("--preset", "sparse")),
+        (("--lidar-dropout", "1.5"), ("--lidar-dropout", "1.5")),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, words):
@@ -74,3 +76,21 @@ def test_budget_wall_reaches_every_field_and_work_is_the_default():
     assert "budget" not in dict(spec().planner_overrides)
     wall = spec("--budget", "wall", "--planner", "w_t=0.2")
     assert dict(wall.planner_overrides) == {"budget": "wall", "w_t": 0.2}
+
+
+def test_a_preset_sets_the_generator_and_speeds_and_options_given_replace_them():
+    from app.cli import build_parser
+    from app.sweep.command import PRESETS, generator_spec, parse_speeds
+
+    def parsed(*args):
+        return build_parser().parse_args(["bench", "fields", *args])
+
+    dense = parsed("--preset", "dense")
+    assert generator_spec(dense).density == PRESETS["dense"].generator["density"]
+    assert max(parse_speeds(PRESETS["dense"].speeds)) == 29.0  # the issue: up to 29 m/s
+    mine = generator_spec(parsed("--preset", "dense", "--density", "5", "--size-max", "6"))
+    assert (mine.density, mine.size_max) == (5.0, 6.0)
+    noisy = generator_spec(parsed("--preset", "noisy", "--lidar-dropout", "0.2"))
+    assert (noisy.lidar_noise_std, noisy.lidar_dropout) == (0.3, 0.2)
+    plain = generator_spec(parsed())
+    assert (plain.density, plain.lidar_noise_std) == (2.0, 0.0)  # FieldSpec's defaults

@@ -105,9 +105,26 @@ def test_planner_settings_go_into_every_file():
         ({"planner_overrides": (("w_tt", 1.0),)}, "planner_overrides"),
         ({"planner_overrides": (("mode", "constant"),)}, "planner_overrides"),
         ({"planner_overrides": (("solve_time_cap", -1.0),)}, "planner_overrides"),
+        ({"lidar_noise_std": -0.1}, "lidar_noise_std"),
+        ({"lidar_noise_std": float("inf")}, "lidar_noise_std"),
+        ({"lidar_dropout": 0.95}, "lidar_dropout"),
     ],
 )
 def test_bad_parameters_are_refused_naming_the_field(changes, name):
     with pytest.raises(FieldSpecError) as info:
         FieldSpec(**changes)
     assert info.value.name == name
+
+
+def test_a_noisy_field_sees_the_same_noise_at_every_speed_and_its_own_per_field(tmp_path):
+    spec = FieldSpec(index=2, lidar_noise_std=0.3, lidar_dropout=0.1)
+    at = field_at_speeds(spec, (10.0, 20.0))
+    first, second = at[10.0].lidar, at[20.0].lidar
+    assert (first.noise_std, first.dropout) == (0.3, 0.1)
+    assert first == second
+    other = make_field(replace(spec, index=3)).lidar
+    assert other.seed != first.seed
+    path = tmp_path / "noisy.toml"
+    path.write_text(sc.dumps(at[10.0]))
+    assert sc.load(path).lidar == first
+    assert not make_field(FieldSpec(index=2)).lidar.noisy
