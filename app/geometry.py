@@ -152,6 +152,36 @@ def trajectory_segments(trajectories: list[Trajectory], z: float) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros((1, 2, 3), dtype=np.float32)
 
 
+def ribbon(
+    trajectory: Trajectory, half_width: float, z: float, step: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """A flat band ``2 half_width`` wide along a trajectory (points about ``step`` m apart):
+    vertices (2 n, 3) and triangles (2 (n - 1), 3); None-free even for a trajectory at rest."""
+    xy = np.column_stack([trajectory.x, trajectory.y]).astype(float)
+    keep = [0]
+    for i in range(1, len(xy)):
+        if np.hypot(*(xy[i] - xy[keep[-1]])) >= step or i == len(xy) - 1:
+            keep.append(i)
+    xy = xy[keep]
+    if len(xy) < 2:  # a plan that does not move: a small square around where it stands
+        xy = np.array([xy[0] - (half_width, 0.0), xy[0] + (half_width, 0.0)])
+    d = np.gradient(xy, axis=0)
+    d /= np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)[:, None]
+    normal = np.column_stack([-d[:, 1], d[:, 0]]) * half_width
+    left, right = xy + normal, xy - normal
+    n = len(xy)
+    vertices = np.zeros((2 * n, 3), dtype=np.float32)
+    vertices[0::2, :2], vertices[1::2, :2], vertices[:, 2] = left, right, z
+    k = np.arange(n - 1)
+    faces = np.concatenate(
+        [
+            np.column_stack([2 * k, 2 * k + 1, 2 * k + 2]),
+            np.column_stack([2 * k + 1, 2 * k + 3, 2 * k + 2]),
+        ]
+    ).astype(np.int32)
+    return vertices, faces
+
+
 def goal_arrow(
     x: float, y: float, phi_g: float, length: float = 15.0, z: float = 0.3
 ) -> np.ndarray:

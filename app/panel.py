@@ -27,7 +27,7 @@ from app.legend import U_THRESHOLD_HINT, legend_html, weight_hint
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import Runner, View
 from app.scene import EDIT_MODES
-from app.timeline import describe
+from app.timeline import Record, describe
 
 PLOT_WINDOW_S = 30.0
 PLOT_HZ = 2.0  # plot updates a second (each sends the whole window)
@@ -57,6 +57,17 @@ TIMELINE_HINT = (
 MARK_LETTERS = {"collision": "C", "lift_off": "L", "fallback": "F"}
 MARKS_LISTED = 12
 PLAY_HINT = "**Press Play** to start the run (or **Step** for one replanning cycle)."
+SHORTCUTS = (  # (command, key as viser names it, key as the page shows it, what it does)
+    ("Play / Pause", "space", "Space", "Play or Pause"),
+    ("Step", "S", "S", "Step"),
+    ("Reset", "R", "R", "Reset"),
+)
+KEYS_HELP = (
+    "Keys: "
+    + ", ".join(f"**{shown}** {does}" for _c, _k, shown, does in SHORTCUTS)
+    + " (not while typing in a field); Ctrl+K lists them."
+)
+CLICK_HINT = "Click a candidate's trajectory in the scene for its cost terms."
 NO_SELECTION = "Selected obstacle: none (click one)"
 
 
@@ -138,6 +149,8 @@ class Panel:
             self.hint = gui.add_markdown(PLAY_HINT)
             buttons = gui.add_button_group("", RUN_BUTTONS)
             buttons.on_click(self._on(lambda n, e: self._run_button(e.target.value, n)))
+            self.keys_help = gui.add_markdown(KEYS_HELP)
+            self.shortcuts = self._shortcuts(gui)
             self.mode = gui.add_dropdown("Mode", MODES, initial_value=runner.sim.mode)
             self._checked(
                 self.mode,
@@ -268,9 +281,12 @@ class Panel:
             )
             delete = gui.add_button("Delete selected obstacle")
             delete.on_click(self._on(lambda _n, _e: actions.delete()))
-        with gui.add_folder("Why this plan", expand_by_default=False):
+        with gui.add_folder("Why this plan", expand_by_default=False) as why:
+            self.why = why
             self.candidates = gui.add_markdown("no replan yet")
             self._candidates_of: tuple[int, bool] | None = None
+            self._clicked: dict[int, viser.GuiMarkdownHandle] = {}  # client id: its details
+            self._clicked_lock = threading.Lock()
         with gui.add_folder("Plots"):
             self.plot_speed = _plot(
                 gui,
@@ -331,6 +347,38 @@ class Panel:
             self.runner.reset(on_error=_as_error(notify))
             return
         {"Play": self.runner.play, "Pause": self.runner.pause, "Step": self.runner.step}[label]()
+
+    def _shortcuts(self, gui) -> tuple:
+        """viser's command palette commands with hotkeys: Space, S and R do what Play/Pause,
+        Step and Reset do (the viser client ignores them while a text field has focus)."""
+        commands = []
+        for label, key, _shown, does in SHORTCUTS:
+            command = gui.add_command(label, description=does, hotkey=key)
+            command.on_trigger(self._on(lambda n, _e, label=label: self._shortcut(label, n)))
+            commands.append(command)
+        return tuple(commands)
+
+    def _shortcut(self, label: str, notify: Notify) -> None:
+        if label == "Play / Pause":
+            label = "Pause" if self.runner.playing else "Play"
+        self._run_button(label, notify)
+
+    # -- a clicked candidate ------------------------------------------------------------------
+    def show_candidate(self, client: viser.ClientHandle, text: str) -> None:
+        """Show ``text`` (``candidate_details``) in the Why folder of ``client``'s tab only."""
+        with self._clicked_lock:
+            handle = self._clicked.get(client.client_id)
+            if handle is not None:
+                handle.content = text
+                return
+            with self.why:  # a tab's own element inside the shared folder (viser 1.1 allows)
+                self._clicked[client.client_id] = client.gui.add_markdown(
+                    text, order=self.candidates.order - 0.5
+                )
+
+    def forget_client(self, client_id: int) -> None:
+        with self._clicked_lock:
+            self._clicked.pop(client_id, None)
 
     def _chosen(self, choose: Callable[[str, Notify], None], notify: Notify) -> None:
         """A scenario was picked; a value not offered puts the dropdown back."""
@@ -534,7 +582,46 @@ def candidates_table(view: View) -> str:
     head = f"Replan at t = {view.frame.t_start:.1f} s: " + (
         f"fallback ({plan.reason})" if plan.is_fallback else "the successful candidate of lowest J"
     )
-    return head + "\n\n" + "\n".join(rows)
+    return head + "\n\n" + "\n".join(rows) + "\n\n" + CLICK_HINT
+
+
+def candidate_mark(plan, index: int) -> str:
+    c = plan.candidates[index]
+    return "chosen" if index == plan.chosen else ("successful" if c.success else "failed")
+
+
+def candidate_details(record: Record | None, cycle: int, index: int) -> str:
+    """What the Why folder says of a clicked candidate: its sequence, status, iterations,
+    solve time and the weighted terms of its cost J (Eq. 26-31), or why it cannot."""
+    if record is None:
+        return (
+            f"**Clicked candidate**: cycle {cycle} is no longer recorded (the run started "
+            "over, or it is older than the Timeline keeps); click one in the scene again."
+        )
+    plan = record.frame.plan
+    if not 0 <= index < len(plan.candidates):
+        return f"**Clicked candidate**: cycle {cycle} has no candidate {index}."
+    c = plan.candidates[index]
+    lines = [
+        f"**Clicked candidate {'-'.join(map(str, c.sequence))}** ({candidate_mark(plan, index)}; "
+        f"cycle {cycle}, replan at t = {record.t:.1f} s)  ",
+        f"IPOPT {c.status}, {c.iterations} iterations, {c.solve_time_s * 1e3:.0f} ms",
+    ]
+    cost = record.costs[index] if index < len(record.costs) else None
+    if cost is None or cost.terms is None:
+        return "\n".join([*lines, "", "No solution, so no cost terms."])
+    rows = ["| term of J | paper | weighted |", "|---|---|---|"]
+    rows += [f"| {t.name} | {t.equation} | {_term(t.value)} |" for t in cost.terms]
+    rows.append(f"| **sum: J** | Eq. (26) | **{cost.total:.6g}** |")
+    note = (
+        f"IPOPT's J: {c.cost:.6g}. s_T, s_0 are distances to the point the planner aims at, one "
+        "LIDAR range beyond the goal."
+    )
+    return "\n".join([*lines, "", *rows, "", note])
+
+
+def _term(value: float) -> str:
+    return "< 1e-9" if abs(value) < 1e-9 else f"{value:.4g}"
 
 
 def baseline_speed(baseline, t: np.ndarray) -> np.ndarray:

@@ -30,6 +30,7 @@ from agv_core.sim.world import footprint
 from app.archive import RunCopy
 from app.memory import release_freed_memory
 from app.timeline import MAX_RECORDS, Baseline, Record, baseline_of, record, states_until
+from app.why import candidate_cost
 
 Change = Callable[[Simulation], None]
 OnError = Callable[[str], None]
@@ -64,6 +65,8 @@ class View:
     replay: bool = False  # a recorded cycle shown by the Timeline, not the live run
     baseline: Baseline | None = None
     time_to_goal: float | None = None
+    run: int = 0  # which run of this server (Reset, Mode and loads start a new one)
+    record: Record | None = None  # the recorded cycle whose frame is shown
 
 
 class Runner:
@@ -85,6 +88,7 @@ class Runner:
         self.scenario = scenario
         self.sim = Simulation(scenario, mode, planner_settings=WEB_PLANNER)
         self.baseline: Baseline | None = None  # kept across runs until replaced
+        self.run = 0  # counts the runs: each _restart_timeline starts one
         self._restart_timeline()
 
     # -- thread -----------------------------------------------------------------------------
@@ -146,8 +150,11 @@ class Runner:
         with self._lock:
             self._step_requested = False
         states: list[PlantState] = []
+        sim = self.sim
+        # What the cycle's candidates are scored with: the planner's aim point and weights now.
+        goal, weights, vehicle = sim.goal, sim.planner.settings.weights, sim.planner.vehicle
         try:
-            frame = self.sim.cycle(on_step=states.append)
+            frame = sim.cycle(on_step=states.append)
         except KeyboardInterrupt:  # Ctrl-C arrived during a solve: the server is stopping
             self._stop.set()
             return
@@ -156,8 +163,9 @@ class Runner:
             with self._lock:
                 self.playing = False
             return
+        costs = tuple(candidate_cost(c, goal, weights, vehicle) for c in frame.plan.candidates)
         with self._lock:
-            self._records.append(record(self._cycles, frame, states))
+            self._records.append(record(self._cycles, frame, states, costs))
             self._states.extend(states)
             self._times.extend(s.t for s in states)
             self._frames = [*self._frames[-(KEPT_FRAMES - 1) :], frame]
@@ -175,6 +183,7 @@ class Runner:
         self._path: list[tuple[float, float]] = [(start.front_x, start.front_y)]
         self._path_t = start.t
         self._cycles = 0
+        self.run += 1
         self._run_started = time.perf_counter()
         self._records: deque[Record] = deque(maxlen=MAX_RECORDS)
         self.replaying: int | None = None  # the record the Timeline shows, None: live
@@ -245,6 +254,13 @@ class Runner:
         with self._lock:
             return tuple(self._records)
 
+    def record_of(self, run: int, index: int) -> Record | None:
+        """Cycle ``index`` of run ``run`` if it is still recorded, else None."""
+        with self._lock:
+            if run != self.run:
+                return None
+            return next((r for r in reversed(self._records) if r.index == index), None)
+
     def show_record(self, k: int | None) -> None:
         """Pause and show record ``k`` (0: the oldest kept), or go back to live (None).
 
@@ -278,6 +294,8 @@ class Runner:
             cycle=r.index,
             replay=True,
             baseline=self.baseline,
+            run=self.run,
+            record=r,
         )
 
     def view(self, now: float | None = None) -> View:
@@ -315,6 +333,8 @@ class Runner:
                 cycle=self._cycles,
                 baseline=self.baseline,
                 time_to_goal=self.sim.time_to_goal if t >= end - 1e-9 else None,
+                run=self.run,
+                record=next((r for r in reversed(self._records) if r.frame is frame), None),
             )
         return view
 

@@ -4,16 +4,24 @@ Built once per field; ``update(view)`` changes handles in place (``.points``, ``
 ``.vertices``) and only touches what changed since the last call. A gizmo's drop and a click
 report the obstacle as drawn; a drop the server refuses puts the gizmo back, and the refusal
 goes to the tab that dropped it.
+
+viser 1.1 reports clicks on meshes, not on line segments: each candidate trajectory of the
+shown cycle also gets a transparent band (``geometry.ribbon``) whose click names the
+candidate by its run, cycle and place in the plan (``CandidateKey``), never by what is drawn
+when the click arrives.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import viser
 import viser.transforms as vtf
 
+from agv_core.planning.plan import Trajectory
 from agv_core.sim.scenario import Obstacle, Scenario
 from app import geometry as geo
 from app import style
@@ -27,6 +35,20 @@ GIZMO_SCALE = 10.0
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
 ObstacleClicked = Callable[[Obstacle], None]
+PICK_HALF_WIDTH = 1.5  # [m] half the width of a candidate's clickable band
+PICK_Z = 0.5  # [m] the bands' height; each next candidate's 1 cm higher (no coplanar faces)
+
+
+@dataclass(frozen=True)
+class CandidateKey:
+    """A candidate as it was drawn: the run, the recorded cycle and its place in that plan."""
+
+    run: int
+    cycle: int
+    index: int
+
+
+CandidateClicked = Callable[[viser.ClientHandle, CandidateKey], None]
 
 
 class Scene:
@@ -38,9 +60,11 @@ class Scene:
         on_moved: ObstacleMoved,
         on_clicked: ObstacleClicked,
         notifier: Notifier,
+        on_candidate: CandidateClicked = lambda _client, _key: None,
     ) -> None:
         self.server = server
         self.on_moved, self.on_clicked, self.notifier = on_moved, on_clicked, notifier
+        self.on_candidate = on_candidate
         scene = server.scene
         self.truck = Truck(server)
         self.rays = self._lines("/lidar/rays", (200, 200, 200), 1.0)
@@ -72,6 +96,9 @@ class Scene:
             key: self._lines(f"/trajectories/{key}", colour, width)
             for key, (colour, width) in TRAJECTORY_STYLE.items()
         }
+        self.picks: list[viser.MeshHandle] = []  # the shown cycle's candidates, clickable
+        self._clicked: dict[int, viser.LineSegmentsHandle] = {}  # client id: its highlight
+        self._clicked_lock = threading.Lock()
         self.path = self._lines("/path", style.PATH, 2.0)
         self.ghost = self._lines("/baseline/path", style.GHOST, 2.5)
         self._ghost_of = None  # the baseline drawn
@@ -249,3 +276,61 @@ class Scene:
                 self.candidates["chosen"].colors = np.zeros(chosen_segments.shape, np.uint8)
             self.candidates["other"].points = geo.trajectory_segments(others, 0.35)
             self.candidates["failed"].points = geo.trajectory_segments(failed, 0.3)
+        self._show_picks(view)
+
+    # -- clicking a candidate -------------------------------------------------------------------
+    def _show_picks(self, view: View) -> None:
+        """A clickable band over each candidate of the shown cycle; the old ones go, and so
+        does every tab's highlight of a clicked candidate."""
+        for pick in self.picks:
+            pick.remove()
+        self.picks = []
+        self.clear_highlights()
+        if view.record is None:
+            return
+        for k, c in enumerate(view.frame.plan.candidates):
+            if c.trajectory is None:
+                continue
+            vertices, faces = geo.ribbon(c.trajectory, PICK_HALF_WIDTH, PICK_Z + 0.01 * k)
+            pick = self.server.scene.add_mesh_simple(
+                f"/trajectories/pick/c{k}",
+                vertices,
+                faces,
+                color=style.CLICKED,
+                opacity=0.0,
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            key = CandidateKey(view.run, view.record.index, k)
+            pick.on_click(
+                guarded(self.notifier, lambda _n, e, key=key: self.on_candidate(e.client, key))
+            )
+            self.picks.append(pick)
+
+    def highlight(self, client: viser.ClientHandle, trajectory: Trajectory) -> None:
+        """Draw ``trajectory`` (a clicked candidate's) in ``client``'s tab only, until the
+        scene shows another cycle."""
+        segments = geo.trajectory_segments([trajectory], 0.45)
+        with self._clicked_lock:
+            old = self._clicked.pop(client.client_id, None)
+            if old is not None:
+                old.remove()
+            self._clicked[client.client_id] = client.scene.add_line_segments(
+                "/why/clicked",
+                segments,
+                style.CLICKED,
+                thickness=style.CLICKED_WIDTH,
+                thickness_units="screen",
+            )
+
+    def clear_highlights(self) -> None:
+        with self._clicked_lock:
+            clicked, self._clicked = self._clicked, {}
+        for handle in clicked.values():
+            handle.remove()
+
+    def forget_client(self, client_id: int) -> None:
+        """A tab has gone: its highlight with it."""
+        with self._clicked_lock:
+            self._clicked.pop(client_id, None)

@@ -36,10 +36,10 @@ from app.exposure import (
     start_viser,
 )
 from app.page import LOADING
-from app.panel import WEIGHT_SLIDERS, Panel, PanelActions
+from app.panel import WEIGHT_SLIDERS, Panel, PanelActions, candidate_details
 from app.refusal import Notify, RefusedError
 from app.runner import Runner, View
-from app.scene import Scene
+from app.scene import CandidateKey, Scene
 from app.timeline import describe
 
 UPDATE_HZ = 20.0
@@ -98,7 +98,13 @@ class PlannerApp:
             on_edited=lambda: self.panel.show_edited(),
             on_selected=lambda index: self.panel.show_selected(index),
         )
-        self.scene = Scene(self.server, self.editor.move, self.editor.select, self._notifier)
+        self.scene = Scene(
+            self.server,
+            self.editor.move,
+            self.editor.select,
+            self._notifier,
+            on_candidate=self.candidate_clicked,
+        )
         self.panel = Panel(
             self.server,
             self.runner,
@@ -122,6 +128,7 @@ class PlannerApp:
         )
         self.scene.show_field(scenario)
         self.server.on_client_connect(self._camera)
+        self.server.on_client_disconnect(self._forget_client)
         self._stop = threading.Event()
         self._display = threading.Thread(target=self._draw_loop, name="agv-display", daemon=True)
 
@@ -194,6 +201,20 @@ class PlannerApp:
                     "yellow",
                 )
                 break
+
+    def candidate_clicked(self, client: viser.ClientHandle, key: CandidateKey) -> None:
+        """A tab clicked a candidate: its details in that tab's Why folder, and the candidate
+        drawn in that tab, if its cycle is still recorded."""
+        record = self.runner.record_of(key.run, key.cycle)
+        self.panel.show_candidate(client, candidate_details(record, key.cycle, key.index))
+        if record is not None and key.index < len(record.frame.plan.candidates):
+            trajectory = record.frame.plan.candidates[key.index].trajectory
+            if trajectory is not None:
+                self.scene.highlight(client, trajectory)
+
+    def _forget_client(self, client: viser.ClientHandle) -> None:
+        self.panel.forget_client(client.client_id)
+        self.scene.forget_client(client.client_id)
 
     def _camera(self, client: viser.ClientHandle) -> None:
         self.cameras.follow({client.client_id: client}, truck_pose(self.runner.view()))

@@ -21,6 +21,8 @@ TRAJECTORY_STYLE: dict[str, tuple[RGB, float]] = {  # colour, width in pixels
     "other": ((40, 110, 255), 2.0),
     "failed": ((150, 150, 150), 1.0),
 }
+CLICKED: RGB = (0, 230, 230)  # the candidate clicked in a tab, drawn in that tab only
+CLICKED_WIDTH = 7.0  # pixels
 PATH: RGB = (20, 20, 20)
 GOAL: RGB = (220, 0, 160)
 GHOST: RGB = (150, 60, 220)  # the baseline run's driven path

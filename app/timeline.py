@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from agv_core.plant.plant import PlantState
 from agv_core.sim.closed_loop import Frame
+from app.why import CandidateCost
 
 MAX_RECORDS = 240  # cycles kept: 120 s of run at 0.5 s a cycle (a scenario runs 60 s by default)
 STATES_EVERY = 5  # a record keeps every 5th plant state (0.1 s), as the plots show them
@@ -22,12 +23,14 @@ EVENT_LABELS = {"collision": "collision", "lift_off": "lift-off", "fallback": "f
 
 @dataclass(frozen=True)
 class Record:
-    """One replanning cycle as it was: its frame, some of its plant states, its events."""
+    """One replanning cycle as it was: its frame, some of its plant states, its events and
+    the cost terms of its candidates (``app.why``, in the order of ``frame.plan.candidates``)."""
 
     index: int  # the cycle's number in the run, from 0
     frame: Frame
     states: tuple[PlantState, ...]  # every STATES_EVERY-th plant state of the cycle
     events: tuple[str, ...]  # keys of EVENT_LABELS
+    costs: tuple[CandidateCost, ...] = ()
 
     @property
     def t(self) -> float:
@@ -47,8 +50,13 @@ def events_of(frame: Frame, states: Sequence[PlantState]) -> tuple[str, ...]:
     return tuple(events)
 
 
-def record(index: int, frame: Frame, states: Sequence[PlantState]) -> Record:
-    return Record(index, frame, tuple(states[::STATES_EVERY]), events_of(frame, states))
+def record(
+    index: int,
+    frame: Frame,
+    states: Sequence[PlantState],
+    costs: tuple[CandidateCost, ...] = (),
+) -> Record:
+    return Record(index, frame, tuple(states[::STATES_EVERY]), events_of(frame, states), costs)
 
 
 def describe(r: Record) -> str:
