@@ -84,6 +84,7 @@ def legend_entries() -> tuple[tuple[str, str], ...]:
         (_speed_bar(), "chosen trajectory, by planned speed"),
         (_swatch(lines["other"][0], "line"), "other successful candidates"),
         (_swatch(lines["failed"][0], "line"), "failed candidates"),
+        (_swatch(style.CLICKED, "line"), "the candidate you clicked (this tab only)"),
         (_swatch(style.PATH, "line"), "driven path"),
         (_swatch(style.GOAL), "goal (arrow: approach direction)"),
         (_swatch(style.GHOST, "line"), "ghost: the baseline run's path"),

@@ -115,9 +115,13 @@ def test_a_clicked_candidate_shows_its_terms_and_itself_in_that_tab_only(app):
             lambda m: m["type"] == "LineSegmentsMessage" and m["name"] == "/why/clicked", 30.0
         )
         (clicked,) = app.panel._clicked  # the first tab's, not the second's
-        assert clicked == next(
-            i for i, cl in app.server.get_clients().items() if i != max(app.server.get_clients())
-        )
+        assert clicked == min(app.server.get_clients())
+        # The Timeline replays cycle 0: its candidates are drawn and can be clicked.
+        app.runner.show_record(0)
+        app.draw()
+        assert app.runner.view().record.index == 0
+        _click(first, "/trajectories/pick/c0")
+        _shown(first, "cycle 0, replan at t = 0.0 s")
     finally:
         first.close()
         second.close()

@@ -8,6 +8,7 @@ condition, never a fixed sleep.
 import json
 import zipfile
 
+import numpy as np
 import pytest
 from playwright.sync_api import sync_playwright
 
@@ -392,3 +393,78 @@ def test_a_clicked_obstacle_grows_with_the_button(session):
     wait_for(lambda: app.runner.scenario == load(DEFAULT_SCENARIO), 60, "the undo")
     page.get_by_role("button", name="Chase").click()
     page.set_viewport_size({"width": 800, "height": 600})
+
+
+def _clear_point(plan, k: int) -> tuple[float, float]:
+    """The point of candidate k's trajectory farthest from every other candidate's, where a
+    click reaches its band and no other."""
+    mine = plan.candidates[k].trajectory
+    others = [
+        np.column_stack([c.trajectory.x, c.trajectory.y])
+        for i, c in enumerate(plan.candidates)
+        if i != k and c.trajectory is not None
+    ]
+    points = np.column_stack([mine.x, mine.y])[len(mine.x) // 4 :]
+    if not others:
+        return tuple(points[len(points) // 2])
+    gap = [min(np.min(np.hypot(*(o - p).T)) for o in others) for p in points]
+    return tuple(points[int(np.argmax(gap))])
+
+
+def test_clicking_a_candidate_shows_its_cost_terms_in_the_why_panel(session):
+    app, page = session
+    step_and_wait(app, page, 1)
+    page.set_viewport_size({"width": 1400, "height": 600})  # the field left of the panel
+    page.get_by_role("button", name="Top view").click()
+    page.wait_for_function(f"() => ({CAMERA})().height > 150", timeout=60000)
+    page.get_by_text("Why this plan", exact=True).click()
+    view = app.runner.view()
+    plan = view.frame.plan
+    k = plan.chosen if plan.chosen is not None else 0
+    name = f"/trajectories/pick/c{k}"
+    page.wait_for_function("(n) => n in window.__viserMutable.nodeRefFromName", arg=name)
+    next_frames(page, 3)
+    x, y = page.evaluate(PROJECT, [name, *_clear_point(plan, k)])
+    page.mouse.click(x, y)
+    sequence = "-".join(map(str, plan.candidates[k].sequence))
+    page.get_by_text(f"Clicked candidate {sequence}").wait_for(timeout=60000)
+    for term in ("goal distance w_goal s_T/s_0", "lift-off w_I1 I1", "sum: J"):
+        page.get_by_role("cell", name=term, exact=True).wait_for(timeout=30000)
+    page.get_by_text(f"cycle {view.record.index}, replan at t = {view.frame.t_start:.1f} s")
+    page.wait_for_function("() => '/why/clicked' in window.__viserMutable.nodeRefFromName")
+    page.get_by_text("Why this plan", exact=True).click()
+    page.get_by_role("button", name="Chase").click()
+    page.set_viewport_size({"width": 800, "height": 600})
+
+
+def test_space_plays_and_pauses_s_steps_and_r_resets(session):
+    app, page = session
+    page.get_by_text("Space", exact=True).wait_for(timeout=30000)  # the Run folder lists them
+    page.evaluate("() => document.activeElement && document.activeElement.blur()")
+    cycle = app.runner.view().cycle
+    page.keyboard.press("s")
+    wait_for(lambda: app.runner.view().cycle == cycle + 1, 120, "S to step")
+    # With a button focused (as after a click on it) Space is the shortcut, not that button.
+    page.get_by_role("button", name="Pause", exact=True).focus()
+    page.keyboard.press("Space")
+    wait_for(
+        lambda: app.runner.playing and app.runner.view().cycle >= cycle + 3, 60, "Space to play"
+    )
+    page.keyboard.press("Space")
+    wait_for(lambda: not app.runner.playing, 30, "Space to pause")
+    # A key typed into a text field is the field's.
+    page.evaluate(
+        "() => { const i = document.createElement('input'); i.id = 'typing';"
+        " document.body.appendChild(i); }"
+    )
+    page.locator("#typing").focus()
+    page.keyboard.press("r")
+    page.keyboard.press("s")
+    page.locator("#typing").evaluate("i => { i.blur(); i.remove(); }")
+    assert page.evaluate("() => document.activeElement === document.body")
+    page.keyboard.press("r")
+    wait_for(lambda: not app.runner.records(), 60, "R to reset")
+    assert app.runner.view().cycle == 0  # the s typed into the field stepped nothing
+    page.keyboard.press("Control+k")  # viser's command palette lists them
+    page.get_by_text("Play / Pause", exact=True).wait_for(timeout=30000)
+    page.keyboard.press("Escape")
