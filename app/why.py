@@ -4,7 +4,7 @@
 same points and quadrature the OCP sums (``agv_core.planning.ocp``): the terminal terms of
 Eq. (26)-(28), the integrals I1, I2, I3 of Eq. (29)-(31) by the LGR quadrature of each phase,
 and the L1 penalty on the sub-region slacks (not in the paper). Their sum is the J that IPOPT
-reported for the candidate, to the solver's tolerance (``tests/app/test_why.py``).
+reported for the candidate, to rounding (``tests/app/test_why.py``).
 """
 
 from __future__ import annotations
@@ -96,13 +96,17 @@ def quadrature(solution: CollocatedSolution, values: np.ndarray) -> float:
     total = 0.0
     for i, duration in enumerate(solution.nodes.durations):
         total += duration / 2 * float(solution.mesh.w @ values[i * n_col : (i + 1) * n_col])
-    return total
+    return float(total)
 
 
 def cost_terms(
     solution: CollocatedSolution, goal: Goal, w: Weights, vehicle: VehicleParams
 ) -> tuple[CostTerm, ...]:
-    """Every weighted term of J for a solved candidate (``goal`` in world coordinates)."""
+    """Every weighted term of J for a solved candidate.
+
+    ``goal`` is the goal the planner aimed at when it solved it, in world coordinates: the
+    closed loop's ``Simulation.goal``, one LIDAR range beyond the scenario's target (with the
+    target's own approach direction phi_g)."""
     local = np.array([goal.x - solution.origin[0], goal.y - solution.origin[1]])
     to_goal, heading, horizon = terminal_terms(solution, local, w)
     parts = {
