@@ -348,7 +348,7 @@ class Panel:
             return
         {"Play": self.runner.play, "Pause": self.runner.pause, "Step": self.runner.step}[label]()
 
-    def _shortcuts(self, gui) -> tuple:
+    def _shortcuts(self, gui: viser.GuiApi) -> tuple[viser.CommandHandle, ...]:
         """viser's command palette commands with hotkeys: Space, S and R do what Play/Pause,
         Step and Reset do (the viser client ignores them while a text field has focus)."""
         commands = []
