@@ -97,6 +97,7 @@ class Scene:
             for key, (colour, width) in TRAJECTORY_STYLE.items()
         }
         self.picks: list[viser.MeshHandle] = []  # the shown cycle's candidates, clickable
+        self._picked_of: tuple[int, int] | None = None  # (run, cycle) of the picks
         self._clicked: dict[int, viser.LineSegmentsHandle] = {}  # client id: its highlight
         self._clicked_lock = threading.Lock()
         self.path = self._lines("/path", style.PATH, 2.0)
@@ -280,8 +281,12 @@ class Scene:
 
     # -- clicking a candidate -------------------------------------------------------------------
     def _show_picks(self, view: View) -> None:
-        """A clickable band over each candidate of the shown cycle; the old ones go, and so
-        does every tab's highlight of a clicked candidate."""
+        """A clickable band over each candidate of the shown cycle, when it is another one
+        than drawn; the old ones go, and so does every tab's highlight of a clicked candidate."""
+        shown = None if view.record is None else (view.run, view.record.index)
+        if shown == self._picked_of:
+            return
+        self._picked_of = shown
         for pick in self.picks:
             pick.remove()
         self.picks = []
