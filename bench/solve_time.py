@@ -262,7 +262,9 @@ def print_table(title: str, summary: dict) -> None:
 
 def settings_from(args: argparse.Namespace) -> PlannerSettings:
     ipopt = default_ipopt_options()
-    for key in ("tol", "acceptable_tol", "constr_viol_tol", "mu_strategy"):
+    names = ("tol", "acceptable_tol", "constr_viol_tol", "compl_inf_tol", "barrier_tol_factor",
+             "mu_strategy")  # fmt: skip
+    for key in names:
         if getattr(args, key) is not None:
             ipopt[key] = getattr(args, key)
     return PlannerSettings(
@@ -332,6 +334,8 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--tol", type=float)
     parser.add_argument("--acceptable-tol", type=float)
     parser.add_argument("--constr-viol-tol", type=float)
+    parser.add_argument("--compl-inf-tol", type=float)
+    parser.add_argument("--barrier-tol-factor", type=float)
     parser.add_argument("--mu-strategy", choices=("monotone", "adaptive"))
     return parser.parse_args(argv)
 
