@@ -14,7 +14,9 @@ iterations, total time). ``--drives`` also runs the drive itself under each conf
 own plans, so its own OCPs) and prints the same step statistics with the step wall time,
 fallbacks and usable share; ``--closed-loop`` runs paper_s1 and paper_s2 in both modes (plant,
 LIDAR, planner) and prints outcome, time to goal, fallbacks, lowest speed and iterations.
-``--no-pairs`` skips the same-OCP comparison; the other options are ``solve_time.py``'s.
+``--ideal-guess`` solves every cold OCP once more from its own optimum (the best initial guess
+there can be) and prints the iterations left; ``--no-pairs`` skips the same-OCP comparison;
+the other options are ``solve_time.py``'s.
 
     .venv/bin/python bench/iterations.py [--configs planner,termination] [--repeats 2] \
         [--drives] [--closed-loop] [--codegen on] [--field all] [--seed 1] [--out out.json]
@@ -332,6 +334,39 @@ def print_drives(table: dict[str, dict]) -> None:
         )
 
 
+def ideal_guess(planner: Planner, recorded: list[Recorded]) -> dict[str, dict]:
+    """Every cold solve once more from its own optimum (primal only, as a cold guess is):
+    how many iterations a perfect initial guess would leave, at mu_init 0.1 and 1e-3."""
+    rows: dict[str, dict[str, list[int]]] = {}
+    for rec in recorded:
+        if rec.kind == "warm":
+            continue
+        nlpsol = planner.cache.solver(rec.job.key)
+        out = nlpsol(**rec.job.args)
+        found = {"from its guess": int(nlpsol.stats()["iter_count"])}
+        args = rec.job.args | {"x0": np.asarray(out["x"]).ravel()}
+        for label, extra in (("from its optimum", {}), ("from its optimum, mu_init 1e-3",
+                                                        {"mu_init": 1e-3})):  # fmt: skip
+            key = replace(rec.job.key, ipopt=tuple({**dict(rec.job.key.ipopt), **extra}.items()))
+            nlpsol = planner.cache.solver(key)
+            nlpsol(**args)
+            found[label] = int(nlpsol.stats()["iter_count"])
+        kind = rows.setdefault(rec.kind, {})
+        for label, n in found.items():
+            kind.setdefault(label, []).append(n)
+    return rows
+
+
+def print_ideal(rows: dict[str, dict[str, list[int]]]) -> None:
+    print("\ncold solves from their own optimum (iterations median / p95)\n")
+    labels = ("from its guess", "from its optimum", "from its optimum, mu_init 1e-3")
+    print("| guess | OCPs | " + " | ".join(labels) + " |")
+    print("|---|---|---|---|---|")
+    for kind, found in rows.items():
+        cells = [f"{q(found[k], 50):.0f} / {q(found[k], 95):.0f}" for k in labels]
+        print(f"| {kind} | {len(found[labels[0]])} | " + " | ".join(cells) + " |")
+
+
 def configured(settings: PlannerSettings, config: Config) -> PlannerSettings:
     """``settings`` with this configuration's cold and warm options."""
     return replace(
@@ -376,6 +411,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--closed-loop", action="store_true", help="also paper_s1 and paper_s2, both modes"
     )
+    parser.add_argument(
+        "--ideal-guess", action="store_true", help="cold solves again from their own optimum"
+    )
     parser.add_argument("--no-pairs", action="store_true", help="only the drives")
     parser.add_argument("--out", type=Path, help="JSON with the tables")
     known, rest = parser.parse_known_args(argv)
@@ -387,6 +425,10 @@ def main(argv: list[str] | None = None) -> int:
     settings = settings_from(args)
     load_start = os.getloadavg()[0]
     out: dict[str, dict] = {}
+    if known.ideal_guess:
+        planner, recorded = record(settings, args)
+        out["ideal_guess"] = ideal_guess(planner, recorded)
+        print_ideal(out["ideal_guess"])
     if not known.no_pairs:
         planner, recorded = record(settings, args)
         runs = pairs(planner, recorded, names, known.repeats)
