@@ -6,6 +6,12 @@ the plan's first ``t_exec`` seconds on the 14-DoF plant through the driver. In c
 mode (the earlier algorithm) the plan only steers: the driver holds the start speed, also when
 the planner falls back, since that algorithm has no speed command. Planning is treated
 as instantaneous in simulated time, as in the paper; its wall time is recorded.
+
+Obstacles may move (``World.at``): each scan sees them where they are when it is taken, and
+every plant step checks the truck against them where they are then. With ``track_motion`` the
+scan's objects are tracked over the cycles and the region processor reads the scan shortened to
+where the moving ones may be (``sensing.tracking.predicted_scan``); without it the planner
+treats each scan as standing still, as the paper does.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from agv_core.regions.settings import RegionSettings
 from agv_core.regions.types import RegionSequence, SafeRegion, SubRegion
 from agv_core.sensing.dropout import fill_dropouts
 from agv_core.sensing.lidar import ObstacleSet, Scan, scan
+from agv_core.sensing.tracking import Track, Tracker, TrackingSettings, predicted_scan
 from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
 from agv_core.sim.truck import vehicle_region_settings
@@ -124,6 +131,7 @@ class Frame:
     plan: Plan
     outcome: Outcome
     clearance: float
+    tracks: tuple[Track, ...] = ()  # the objects tracked in this cycle's scan
 
 
 class Simulation:
@@ -137,6 +145,8 @@ class Simulation:
         plant_params: PlantParams | None = None,
         planner_settings: PlannerSettings | None = None,
         region_settings: RegionSettings | None = None,
+        track_motion: bool = True,
+        tracking: TrackingSettings | None = None,
     ) -> None:
         if mode not in ("variable", "constant"):
             raise ValueError(f"mode must be 'variable' or 'constant', got {mode!r}")
@@ -155,6 +165,8 @@ class Simulation:
         )
         self.driver = Driver(self.vehicle)
         self.world = scenario.world()
+        self.track_motion = track_motion
+        self.tracker = Tracker(tracking)
         self.reset()
 
     # -- state ------------------------------------------------------------------------------
@@ -169,6 +181,7 @@ class Simulation:
         self.frame: Frame | None = None
         self._obstacles = ObstacleSet.from_polygons(self.world.obstacles)
         self._last_inputs = PlantInputs()
+        self.tracker.reset()
 
     def set_world(self, world: World) -> None:
         """Use new obstacles from the next scan on (the planner sees them only through it).
@@ -178,7 +191,7 @@ class Simulation:
         self.world = world
         self._obstacles = ObstacleSet.from_polygons(world.obstacles)
         s = self.plant.state
-        if self.outcome == "running" and world.colliding(
+        if self.outcome == "running" and world.at(s.t).colliding(
             footprint(s.front_x, s.front_y, s.psi, self.vehicle)
         ):
             self.outcome = "collision"
@@ -220,12 +233,25 @@ class Simulation:
             return self.frame
         state = self.plant.state
         pose = (state.front_x, state.front_y, state.psi)
-        sensed = scan(pose, self._obstacles, self.scenario.lidar, index=len(self.trace.replans))
-        region = self._partition(self._perceived(sensed), max(state.u, 0.0))
+        obstacles = self._obstacles
+        if self.world.moving:
+            obstacles = ObstacleSet.from_polygons(self.world.at(state.t).obstacles)
+        sensed = scan(pose, obstacles, self.scenario.lidar, index=len(self.trace.replans))
+        perceived = self._perceived(sensed)
+        tracks: tuple[Track, ...] = ()
+        if self.track_motion:
+            tracks = self.tracker.update(perceived, state.t)
+            top = self.planner.settings.U_threshold if self.mode == "variable" else state.u
+            perceived = predicted_scan(
+                perceived, tracks, max(state.u, 0.0), max(top, state.u), self.tracker.settings
+            )
+        region = self._partition(perceived, max(state.u, 0.0))
         plan = self._plan(state, region)
         self._record_replan(plan)
         self._execute(plan, on_step)
-        if self.outcome == "running" and self.plant.state.u < STOPPED_SPEED and plan.is_fallback:
+        waiting = any(track.moving(self.tracker.settings) for track in tracks)
+        stopped = self.plant.state.u < STOPPED_SPEED and plan.is_fallback
+        if self.outcome == "running" and stopped and not waiting:
             self.outcome = "stuck"
         self.frame = Frame(
             self.t,
@@ -236,6 +262,7 @@ class Simulation:
             plan,
             self.outcome,
             self.trace.rows[-1][STEP_COLUMNS.index("clearance")],
+            tracks,
         )
         return self.frame
 
@@ -334,7 +361,8 @@ class Simulation:
 
     def _record_step(self, s: PlantState, inputs: PlantInputs) -> None:
         body = footprint(s.front_x, s.front_y, s.psi, self.vehicle)
-        clearance = self.world.clearance(body)
+        world = self.world.at(s.t)
+        clearance = world.clearance(body)
         self.trace.rows.append(
             (
                 s.t,
@@ -356,7 +384,7 @@ class Simulation:
             )
         )
         g = self.scenario.goal
-        if self.world.colliding(body):
+        if world.colliding(body):
             self.outcome = "collision"
         elif s.lifted_off:
             self.outcome = "lift_off"

@@ -24,6 +24,7 @@ class ScenarioLimits:
     angle_deg: float = 3600.0  # |heading|, |approach|
     speed: float = VehicleParams().U_max  # the start speed
     length: float = 1.0e4  # a circle's radius, the goal's tolerance
+    obstacle_speed: float = 50.0  # |velocity| of a moving obstacle
     obstacles: int = 2000
     vertices: int = 1000  # of one polygon
     total_vertices: int = 50_000

@@ -76,11 +76,17 @@ class Start:
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A polygon (vertices) or a circle (center, radius), kept as written for round trips."""
+    """A polygon (vertices) or a circle (center, radius), kept as written for round trips, and
+    its constant velocity [m/s, world frame] from t = 0 (at rest by default)."""
 
     vertices: tuple[tuple[float, float], ...] | None = None
     center: tuple[float, float] | None = None
     radius: float | None = None
+    velocity: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def moving(self) -> bool:
+        return self.velocity != (0.0, 0.0)
 
     def polygon(self) -> Polygon:
         """The obstacle's validated polygon (built once)."""
@@ -94,8 +100,12 @@ class Obstacle:
 
     def to_toml(self) -> dict[str, Any]:
         if self.vertices is not None:
-            return {"polygon": [list(v) for v in self.vertices]}
-        return {"circle": {"center": list(self.center), "radius": self.radius}}
+            table: dict[str, Any] = {"polygon": [list(v) for v in self.vertices]}
+        else:
+            table = {"circle": {"center": list(self.center), "radius": self.radius}}
+        if self.moving:
+            table["velocity"] = list(self.velocity)
+        return table
 
 
 @dataclass(frozen=True)
@@ -109,7 +119,11 @@ class Scenario:
     max_time: float = 60.0
 
     def world(self) -> World:
-        return World(tuple(o.polygon() for o in self.obstacles))
+        velocities = tuple(o.velocity for o in self.obstacles)
+        return World(
+            tuple(o.polygon() for o in self.obstacles),
+            velocities if any(o.moving for o in self.obstacles) else (),
+        )
 
     def planner_settings(self, base: PlannerSettings | None = None) -> PlannerSettings:
         """The planner's settings with this scenario's overrides and its LIDAR range.
@@ -238,12 +252,23 @@ def _point(value: Any, fail, key: str) -> tuple[float, float]:
     return (_number(value[0], fail, key, bound), _number(value[1], fail, key, bound))
 
 
+def _velocity(value: Any, fail) -> tuple[float, float]:
+    """An obstacle's ``velocity = [vx, vy]``: finite, speed at most LIMITS.obstacle_speed."""
+    if not isinstance(value, list) or len(value) != 2:
+        raise fail("velocity", f"must be a pair [vx, vy] in m/s, got {_short(value)}")
+    bound = LIMITS.obstacle_speed
+    vx, vy = (_number(v, fail, "velocity", bound) for v in value)
+    if math.hypot(vx, vy) > bound:
+        raise fail("velocity", f"speed must be <= {bound:g} m/s, got {math.hypot(vx, vy):.6g}")
+    return (vx, vy)
+
+
 def _obstacle(source: str, index: int, table: Any) -> Obstacle:
     path = f"obstacles[{index}]"
     if not isinstance(table, Mapping):
         raise ScenarioError(source, path, "must be a table with 'polygon' or 'circle'")
     r = _Reader(source, table, path)
-    r.allow({"polygon", "circle"})
+    r.allow({"polygon", "circle", "velocity"})
     if ("polygon" in table) == ("circle" in table):
         raise ScenarioError(source, path, "needs exactly one of 'polygon' or 'circle'")
     if "polygon" in table:
@@ -262,6 +287,8 @@ def _obstacle(source: str, index: int, table: Any) -> Obstacle:
             center=_point(c.table["center"], c.fail, "center"),
             radius=c.number("radius", bound=LIMITS.length, positive=True),
         )
+    if "velocity" in table:
+        obstacle = replace(obstacle, velocity=_velocity(table["velocity"], r.fail))
     try:
         obstacle.polygon()
     except ValueError as exc:
@@ -514,13 +541,14 @@ def _lidar_table(lidar: LidarParams) -> dict[str, Any]:
 
 
 def dumps(scenario: Scenario) -> str:
-    """The scenario as TOML; each obstacle on one line (``polygon = [[x, y], ...]``)."""
+    """The scenario as TOML; each obstacle's shape on one line (``polygon = [[x, y], ...]``),
+    its velocity, if it moves, on the next."""
     data = to_toml(scenario)
     obstacles = data.pop("obstacles", [])
     text = tomli_w.dumps(data)
     for obstacle in obstacles:
-        ((kind, value),) = obstacle.items()
-        text += f"\n[[obstacles]]\n{kind} = {_inline(value)}\n"
+        text += "\n[[obstacles]]\n"
+        text += "".join(f"{key} = {_inline(value)}\n" for key, value in obstacle.items())
     return text
 
 

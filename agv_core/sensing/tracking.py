@@ -1,0 +1,375 @@
+"""Moving obstacles from scans alone: pieces, tracks, velocity estimates and a predicted scan.
+
+The planner of the paper (Liu et al., DSCC 2015, section 2) partitions one scan's free space as
+if everything in it stood still. Here the hit points of each scan are cut into pieces (objects,
+in the world frame: the truck knows its pose), each piece is associated with a track of the
+previous scans (nearest predicted centroid within a gate), and a track's velocity is filtered
+from the displacement of its centroid between scans. A track with a velocity becomes, in
+``predicted_scan``, the polygon its seen points sweep over the times the truck could meet it;
+every ray is shortened to that polygon, so the unchanged region pipeline (simplify, margin,
+partition, sequences, OCP) keeps the plan out of where the obstacle will be. The method, its
+numbers and its limits are in docs/regions.md ("Moving obstacles").
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPoint, Point, Polygon
+
+from agv_core.sensing.lidar import Scan, scan
+
+__all__ = [
+    "Piece",
+    "Track",
+    "Tracker",
+    "TrackingSettings",
+    "earliest_arrival",
+    "pieces",
+    "predicted_scan",
+    "swept",
+]
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    """Tracking and prediction parameters (lengths m, speeds m/s, times s)."""
+
+    gap: float = 1.5  # consecutive returns farther apart than this belong to different pieces
+    max_extent: float = 15.0  # a larger piece is standing structure (a wall), never tracked
+    occlusion_rays: int = 3  # a nearer return within this many rays beyond an end hides it
+    gate: float = 2.0  # association radius around a track's predicted centroid
+    max_speed: float = 20.0  # a track without a velocity is searched within gate + this * dt
+    gain: float = 0.5  # velocity filter: v += gain (measured - v)
+    min_speed: float = 1.0  # slower estimates count as at rest
+    min_updates: int = 2  # velocity measurements before a track counts as moving
+    max_turn_deg: float = 30.0  # the last min_updates measurements point within this of v
+    keep: float = 1.0  # a track unseen for longer than this is dropped
+    window: float = 4.0  # the sweep lasts this long after the truck's earliest arrival
+    accel: float = 3.0  # the truck's acceleration bound for its earliest arrival [m/s^2]
+    reach: float = 3.0  # how far ahead of the sensor the truck's margin reaches
+    clearance: float = 3.0  # a sweep is cut before it comes this close to the sensor
+    thickness: float = 0.5  # a sweep is widened by this (the seen face has no depth)
+
+    def __post_init__(self) -> None:
+        for name in ("gap", "max_extent", "gate", "max_speed", "window", "accel"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"TrackingSettings.{name}: must be > 0, got {value}")
+        for name in ("min_speed", "keep", "reach", "clearance", "thickness"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"TrackingSettings.{name}: must be >= 0, got {value}")
+        if not 0.0 < self.max_turn_deg <= 180.0:
+            raise ValueError(
+                f"TrackingSettings.max_turn_deg: must be in (0, 180], got {self.max_turn_deg}"
+            )
+        if not 0.0 < self.gain <= 1.0:
+            raise ValueError(f"TrackingSettings.gain: must be in (0, 1], got {self.gain}")
+        if self.min_updates < 1 or self.occlusion_rays < 0:
+            raise ValueError("TrackingSettings: min_updates >= 1 and occlusion_rays >= 0")
+
+
+@dataclass(frozen=True)
+class Piece:
+    """The returns of one object in one scan (world frame).
+
+    ``whole`` is False when an end may be cut off (by a nearer object, or the edge of the field
+    of view): such a piece's centroid does not follow the object, so it measures no velocity.
+    """
+
+    points: np.ndarray
+    centroid: tuple[float, float]
+    extent: float
+    whole: bool
+
+
+@dataclass(frozen=True)
+class Track:
+    """An object followed over scans; ``velocity`` is None until two whole sightings."""
+
+    id: int
+    t: float  # when last seen
+    centroid: tuple[float, float]
+    points: np.ndarray
+    velocity: tuple[float, float] | None = None
+    updates: int = 0
+    anchor: tuple[float, float] | None = None  # centroid of the last whole sighting
+    anchor_t: float = 0.0
+    anchor_sensor: tuple[float, float] = (0.0, 0.0)  # where the sensor was then
+    measured: tuple[tuple[float, float], ...] = ()  # the last min_updates measurements
+    evident: tuple[bool, ...] = ()  # whether each moved more than the view can explain
+
+    def moving(self, settings: TrackingSettings) -> bool:
+        """Whether the track counts as moving: at least ``min_updates`` measurements, a
+        filtered speed of at least ``min_speed``, and each of the last ``min_updates``
+        measurements evident (``_view_shift``) and within ``max_turn_deg`` of the filtered
+        direction (the jumps of a standing object's centroid as the view changes are not)."""
+        if self.velocity is None or self.updates < settings.min_updates:
+            return False
+        speed = math.hypot(*self.velocity)
+        if speed < settings.min_speed or not all(self.evident[-settings.min_updates :]):
+            return False
+        cos_max = math.cos(math.radians(settings.max_turn_deg))
+        for mx, my in self.measured[-settings.min_updates :]:
+            m = math.hypot(mx, my)
+            if m == 0.0 or (mx * self.velocity[0] + my * self.velocity[1]) / (m * speed) < cos_max:
+                return False
+        return True
+
+    def predicted(self, t: float) -> np.ndarray:
+        """The centroid at time ``t`` under the estimated velocity (where it is, without one)."""
+        v = np.zeros(2) if self.velocity is None else np.asarray(self.velocity)
+        return np.asarray(self.centroid) + v * (t - self.t)
+
+
+def _centroid(points: np.ndarray) -> tuple[float, float]:
+    """The centroid of the polyline through the points (segments weighted by length), so that
+    it does not depend on how densely the rays sample each part of the outline."""
+    if len(points) == 1:
+        return float(points[0, 0]), float(points[0, 1])
+    lengths = np.hypot(*np.diff(points, axis=0).T)
+    mids = 0.5 * (points[1:] + points[:-1])
+    if lengths.sum() <= 0.0:
+        mid = points.mean(axis=0)
+    else:
+        mid = (mids * lengths[:, None]).sum(axis=0) / lengths.sum()
+    return float(mid[0]), float(mid[1])
+
+
+def _hidden(ranges: np.ndarray, hit: np.ndarray, end: int, step: int, rays: int) -> bool:
+    """Whether a nearer return lies within ``rays`` rays beyond ray ``end`` (step +-1)."""
+    n = len(ranges)
+    for k in range(1, rays + 1):
+        j = end + step * k
+        if not 0 <= j < n:
+            return True  # the edge of the field of view cuts it
+        if hit[j]:
+            return bool(ranges[j] < ranges[end])
+    return False
+
+
+def pieces(sensed: Scan, settings: TrackingSettings | None = None) -> tuple[Piece, ...]:
+    """The scan's returns cut into pieces where consecutive returns lie more than ``gap`` apart.
+
+    Rays without a return between two returns do not cut (a dropped return leaves the object
+    whole). A piece at an end of a field of view narrower than a full circle, with an end
+    within ``gap`` of the range, or next to a nearer return, is not whole; nor is one larger
+    than ``max_extent``.
+    """
+    settings = settings or TrackingSettings()
+    rays = np.flatnonzero(sensed.hit)
+    if len(rays) == 0:
+        return ()
+    points = sensed.points[rays]
+    jumps = np.hypot(*np.diff(points, axis=0).T) > settings.gap
+    cuts = np.concatenate([[0], np.flatnonzero(jumps) + 1, [len(rays)]])
+    ranges, hit = sensed.ranges, sensed.hit
+    full = sensed.params.full_circle
+    out = []
+    for a, b in itertools.pairwise(cuts):
+        xy = points[a:b]
+        first, last = int(rays[a]), int(rays[b - 1])
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        extent = float(np.hypot(*(hi - lo)))
+        k = settings.occlusion_rays
+        beyond = sensed.params.range - settings.gap  # the object may go on out of range
+        cut = (
+            (not full and (first == 0 or last == len(ranges) - 1))
+            or max(ranges[first], ranges[last]) > beyond
+            or _hidden(ranges, hit, first, -1, k)
+            or _hidden(ranges, hit, last, +1, k)
+        )
+        whole = not cut and extent <= settings.max_extent
+        out.append(Piece(xy.copy(), _centroid(xy), extent, whole))
+    return tuple(out)
+
+
+def _associate(
+    tracks: Sequence[Track], found: Sequence[Piece], t: float, settings: TrackingSettings
+) -> dict[int, int]:
+    """Greedy one-to-one pairs (track index -> piece index), nearest first, within the gates."""
+    pairs = []
+    for i, track in enumerate(tracks):
+        dt = t - track.t
+        gate = settings.gate + (settings.max_speed * dt if track.velocity is None else 0.0)
+        at = track.predicted(t)
+        for j, piece in enumerate(found):
+            d = float(np.hypot(*(np.asarray(piece.centroid) - at)))
+            if d <= gate:
+                pairs.append((d, i, j))
+    matched: dict[int, int] = {}
+    used: set[int] = set()
+    for _, i, j in sorted(pairs):
+        if i not in matched and j not in used:
+            matched[i] = j
+            used.add(j)
+    return matched
+
+
+def _view_shift(piece: Piece, before: tuple[float, float], sensed: Scan) -> float:
+    """How far the centroid of a standing object's seen outline may shift between a sighting
+    from ``before`` and this one [m]: its extent times the angle the view of it turned through,
+    plus one ray spacing at its distance (where the ends of the outline fall) and twice the
+    range noise."""
+    cx, cy = piece.centroid
+    a = math.atan2(cy - before[1], cx - before[0])
+    b = math.atan2(cy - sensed.y, cx - sensed.x)
+    turn = abs(math.remainder(b - a, 2.0 * math.pi))
+    spacing = math.hypot(cx - sensed.x, cy - sensed.y) * math.radians(sensed.params.resolution_deg)
+    return piece.extent * turn + spacing + 2.0 * sensed.params.noise_std
+
+
+def _updated(
+    track: Track, piece: Piece, t: float, sensed: Scan, settings: TrackingSettings
+) -> Track:
+    """``track`` seen again as ``piece`` at time t in ``sensed``: a whole sighting after an
+    earlier whole one measures the velocity as the centroid's displacement over the time
+    between them; the measurement is evident if the displacement exceeds ``_view_shift``."""
+    seen = replace(track, t=t, centroid=piece.centroid, points=piece.points)
+    if not piece.whole:
+        return seen
+    here = (sensed.x, sensed.y)
+    if track.anchor is None or t <= track.anchor_t:
+        return replace(seen, anchor=piece.centroid, anchor_t=t, anchor_sensor=here)
+    dt = t - track.anchor_t
+    shift = (piece.centroid[0] - track.anchor[0], piece.centroid[1] - track.anchor[1])
+    m = (shift[0] / dt, shift[1] / dt)
+    evident = math.hypot(*shift) > _view_shift(piece, track.anchor_sensor, sensed)
+    if track.velocity is None:
+        v = m
+    else:
+        vx, vy = track.velocity
+        v = (vx + settings.gain * (m[0] - vx), vy + settings.gain * (m[1] - vy))
+    return replace(
+        seen,
+        velocity=v,
+        updates=track.updates + 1,
+        measured=(*track.measured, m)[-settings.min_updates :],
+        evident=(*track.evident, evident)[-settings.min_updates :],
+        anchor=piece.centroid,
+        anchor_t=t,
+        anchor_sensor=here,
+    )
+
+
+class Tracker:
+    """Follows the pieces of successive scans; ``update`` returns the tracks seen in a scan.
+
+    Deterministic: the same scans at the same times give the same tracks and ids.
+    """
+
+    def __init__(self, settings: TrackingSettings | None = None) -> None:
+        self.settings = settings or TrackingSettings()
+        self.reset()
+
+    def reset(self) -> None:
+        self.tracks: tuple[Track, ...] = ()
+        self._next_id = 0
+
+    def update(self, sensed: Scan, t: float) -> tuple[Track, ...]:
+        """Fold in the scan taken at time ``t``; pieces larger than ``max_extent`` are not
+        followed. Returns the tracks seen in this scan."""
+        s = self.settings
+        found = [p for p in pieces(sensed, s) if p.extent <= s.max_extent]
+        matched = _associate(self.tracks, found, t, s)
+        seen, kept = [], []
+        for i, track in enumerate(self.tracks):
+            if i in matched:
+                seen.append(_updated(track, found[matched[i]], t, sensed, s))
+            elif t - track.t <= s.keep:
+                kept.append(track)
+        claimed = set(matched.values())
+        for j, piece in enumerate(found):
+            if j not in claimed:
+                anchor = piece.centroid if piece.whole else None
+                seen.append(Track(self._next_id, t, piece.centroid, piece.points, anchor=anchor,
+                                  anchor_t=t, anchor_sensor=(sensed.x, sensed.y)))  # fmt: skip
+                self._next_id += 1
+        self.tracks = tuple(seen + kept)
+        return tuple(seen)
+
+
+# ---------------------------------------------------------------------------------------------
+# Prediction
+
+
+def earliest_arrival(distance: float, speed: float, accel: float, top: float) -> float:
+    """The least time [s] for a truck at ``speed`` to cover ``distance`` accelerating at
+    ``accel`` up to ``top`` (distance = U t + a t^2 / 2 until U reaches top, then U t)."""
+    if distance <= 0.0:
+        return 0.0
+    speed = min(max(speed, 0.0), top)
+    t_top = (top - speed) / accel
+    d_top = speed * t_top + 0.5 * accel * t_top**2
+    if distance >= d_top:
+        return t_top + (distance - d_top) / top
+    return (-speed + math.sqrt(speed**2 + 2.0 * accel * distance)) / accel
+
+
+def swept(points: np.ndarray, velocity: Sequence[float], t0: float, t1: float, width: float):
+    """The region the seen points' convex hull covers while translated by v t, t in [t0, t1],
+    widened by ``width`` (the hull of the hull at t0 and at t1: the sweep of a convex set)."""
+    v = np.asarray(velocity, dtype=float)
+    hull = MultiPoint(np.vstack([points + v * t0, points + v * t1])).convex_hull
+    return hull.buffer(width, quad_segs=2)
+
+
+def _sweep_for(
+    track: Track, sensor: Point, speed: float, top: float, settings: TrackingSettings
+) -> Polygon | None:
+    """The sweep of one moving track from the truck's earliest arrival at it to ``window``
+    later, cut short before it comes within ``clearance`` of the sensor; None if the object
+    itself is that close already."""
+    s = settings
+    points = track.points
+    full = swept(points, track.velocity, 0.0, s.window + 60.0, s.thickness)
+    d = float(shapely.distance(full, sensor))
+    t0 = earliest_arrival(max(d - s.reach, 0.0), speed, s.accel, top)
+    t1 = t0 + s.window
+
+    def near(t_end: float) -> bool:
+        shape = swept(points, track.velocity, t0, t_end, s.thickness)
+        return float(shapely.distance(shape, sensor)) < s.clearance
+
+    if near(t0):
+        return None
+    if near(t1):
+        lo, hi = t0, t1
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if near(mid) else (mid, hi)
+        t1 = lo
+    return swept(points, track.velocity, t0, t1, s.thickness)
+
+
+def predicted_scan(
+    sensed: Scan,
+    tracks: Sequence[Track],
+    speed: float,
+    top: float,
+    settings: TrackingSettings | None = None,
+) -> Scan:
+    """The scan with each ray shortened to the sweep of every moving track (``_sweep_for``):
+    the scan the region processor would see if each moving object were a standing one covering
+    the places it may be when the truck, at ``speed`` [m/s] and at most ``top``, gets there."""
+    settings = settings or TrackingSettings()
+    sensor = Point(sensed.x, sensed.y)
+    sweeps = [
+        shape
+        for track in tracks
+        if track.moving(settings)
+        and (shape := _sweep_for(track, sensor, speed, top, settings)) is not None
+    ]
+    if not sweeps:
+        return sensed
+    clean = replace(sensed.params, noise_std=0.0, dropout=0.0)
+    virtual = scan(sensed.pose, sweeps, clean)
+    shorter = virtual.hit & (virtual.ranges < sensed.ranges)
+    ranges = np.where(shorter, virtual.ranges, sensed.ranges)
+    return replace(sensed, ranges=ranges, hit=sensed.hit | virtual.hit)

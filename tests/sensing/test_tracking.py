@@ -1,0 +1,159 @@
+"""Tracking moving objects between scans and the scan shortened to where they will be."""
+
+import math
+
+import numpy as np
+import pytest
+
+from agv_core.sensing import LidarParams, box, scan
+from agv_core.sensing.tracking import (
+    Tracker,
+    TrackingSettings,
+    earliest_arrival,
+    pieces,
+    predicted_scan,
+)
+
+SENSOR = (0.0, 0.0, math.pi / 2)  # at the origin, looking along +y
+DT = 0.5  # the replanning period: one scan every 0.5 s
+
+
+def crossing_box(t: float, start=(-20.0, 40.0), v=(5.0, 0.0)):
+    """A 4 x 2 m box (long side along x) whose centre starts at ``start``, moving at v."""
+    return box((start[0] + v[0] * t, start[1] + v[1] * t), 4.0, 2.0)
+
+
+def track_box(params: LidarParams, times, **kw):
+    tracker = Tracker()
+    for t in times:
+        seen = tracker.update(scan(SENSOR, [crossing_box(t, **kw)], params), t)
+    return seen
+
+
+def test_earliest_arrival_against_hand_computed_times():
+    # 10 t + 1.5 t^2 = 50 gives t = (-10 + 20) / 3, and the truck is then at 20 m/s
+    assert earliest_arrival(50.0, 10.0, 3.0, 20.0) == pytest.approx(10.0 / 3.0)
+    # 100 m more at the top speed of 20 m/s
+    assert earliest_arrival(150.0, 10.0, 3.0, 20.0) == pytest.approx(10.0 / 3.0 + 5.0)
+    assert earliest_arrival(0.0, 10.0, 3.0, 20.0) == 0.0
+    # from rest: t = sqrt(2 d / a)
+    assert earliest_arrival(6.0, 0.0, 3.0, 20.0) == pytest.approx(2.0)
+
+
+def test_a_box_in_front_of_a_wall_cuts_it_in_two_and_only_the_box_is_whole():
+    """The wall reaches out of range on both sides and the box hides a stretch of it: the
+    wall's two pieces end out of range and beside the nearer box."""
+    wall = box((0.0, 60.0), 400.0, 2.0)
+    found = pieces(scan(SENSOR, [crossing_box(0.0), wall]))
+    assert len(found) == 3
+    near, *far = sorted(found, key=lambda p: p.extent)
+    assert near.whole and near.extent < 5.0
+    assert near.centroid[1] < 41.0
+    assert not any(p.whole for p in far)
+
+
+def test_an_object_reaching_out_of_range_is_not_whole():
+    long_box = box((0.0, 95.0), 4.0, 20.0, angle=math.pi / 2)  # from y = 93 to y = 97 ... 105
+    (piece,) = pieces(scan(SENSOR, [long_box]))
+    assert not piece.whole
+
+
+def test_an_object_seen_once_has_no_velocity_and_does_not_move():
+    (track,) = track_box(LidarParams(), [0.0])
+    assert track.velocity is None
+    assert not track.moving(TrackingSettings())
+
+
+@pytest.mark.parametrize("resolution_deg", [0.5, 0.1])
+def test_the_velocity_estimate_is_within_the_ray_spacing_bound_of_the_truth(resolution_deg):
+    """The box stays left of the sensor, so the LIDAR sees the same two faces (the near one and
+    the right one) all along: the centroid of what it sees keeps a fixed offset from the box's
+    centre, except that each end of the seen outline lies up to one ray spacing s = r eps short
+    of the corner. Each measured displacement is then off by at most 2 s, each velocity
+    measurement by 2 s / DT, and the filter (a convex combination of measurements) by as much.
+    """
+    params = LidarParams(resolution_deg=resolution_deg)
+    times = [k * DT for k in range(5)]  # the box's centre goes from x = -20 to -10
+    (track,) = track_box(params, times)
+    r_far = math.hypot(22.0, 41.0)  # the farthest corner seen
+    bound = 2.0 * r_far * math.radians(resolution_deg) / DT
+    assert track.updates == 4
+    error = math.hypot(track.velocity[0] - 5.0, track.velocity[1] - 0.0)
+    assert error <= bound
+    assert track.moving(TrackingSettings())
+
+
+def test_a_standing_box_seen_from_one_place_is_at_rest():
+    (track,) = track_box(LidarParams(), [k * DT for k in range(5)], v=(0.0, 0.0))
+    assert track.updates == 4 and track.velocity == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert not track.moving(TrackingSettings())
+
+
+def test_a_piece_hidden_at_one_end_measures_no_velocity():
+    """A box behind a nearer one that hides its right end: the seen part's centroid would move
+    with the view, not with the box, so the track gets no velocity from it."""
+    nearer = box((-1.5, 20.0), 3.0, 1.0)  # seen from 90 to 98.7 deg
+    tracker = Tracker()
+    far_box = lambda t: box((-8.0 + 2.0 * t, 40.0), 6.0, 2.0)  # noqa: E731  (97.3-105.7 deg at 0)
+    for t in (0.0, DT, 2 * DT):
+        seen = tracker.update(scan(SENSOR, [nearer, far_box(t)]), t)
+    hidden = [p for p in pieces(scan(SENSOR, [nearer, far_box(2 * DT)])) if p.centroid[1] > 30.0]
+    assert len(hidden) == 1 and not hidden[0].whole
+    (far,) = [track for track in seen if track.centroid[1] > 30.0]
+    assert far.velocity is None
+
+
+def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_will_be():
+    """The box's near face (y = 39) crosses the sensor's line; the truck at 10 m/s (3 m/s^2,
+    at most 20 m/s) can reach the sweep (d = 39 - 0.5 thickness, less the 3 m reach) at the
+    earliest at t0 with 10 t0 + 1.5 t0^2 = 35.5; the face is then at x in [-22, -18] + 5 t0,
+    which still lies left of the line, and sweeps over it during the 4 s window after t0. So
+    the ray straight ahead ends on the widened face, at 39 - 0.5 m, give or take what the
+    estimate's error across (its vy) moves the face by t0 + window; and the ray to the box's
+    present place keeps its own return."""
+    settings = TrackingSettings()
+    params = LidarParams()
+    tracker = Tracker(settings)
+    for t in [k * DT for k in range(3)]:
+        sensed = scan(SENSOR, [crossing_box(t)], params)
+        tracks = tracker.update(sensed, t)
+    (track,) = tracks
+    assert track.moving(settings)
+    t_now = 2 * DT
+    t0 = (-10.0 + math.sqrt(100.0 + 2 * 3.0 * 35.5)) / 3.0
+    assert -22.0 + 5.0 * (t_now + t0) < 0.0 < 18.0 + 5.0 * (t_now + t0 + settings.window)
+    predicted = predicted_scan(sensed, tracks, 10.0, 20.0, settings)
+    ahead = int(np.argmin(np.abs(sensed.angles - math.pi / 2)))
+    assert not sensed.hit[ahead]
+    assert predicted.hit[ahead]
+    drift = abs(track.velocity[1]) * (t0 + settings.window)
+    assert abs(predicted.ranges[ahead] - (39.0 - settings.thickness)) <= drift + 0.02
+    toward = int(np.argmin(np.abs(sensed.angles - math.atan2(39.0, -20.0 + 5.0 * t_now))))
+    assert sensed.hit[toward] and predicted.ranges[toward] == sensed.ranges[toward]
+
+
+def test_an_oncoming_box_is_predicted_only_until_it_comes_within_the_clearance():
+    """A box coming straight at the standing sensor at 10 m/s, 29 m away, would sweep over it
+    within the 4 s window; the sweep is cut where it comes within ``clearance`` of the sensor,
+    so the ray ahead ends at 3 m and no ray ends nearer."""
+    settings = TrackingSettings()
+    tracker = Tracker(settings)
+    for t in [k * DT for k in range(3)]:
+        sensed = scan(SENSOR, [crossing_box(t, start=(0.0, 40.0), v=(0.0, -10.0))])
+        tracks = tracker.update(sensed, t)
+    predicted = predicted_scan(sensed, tracks, 0.0, 20.0, settings)
+    ahead = int(np.argmin(np.abs(sensed.angles - math.pi / 2)))
+    assert predicted.ranges[ahead] == pytest.approx(settings.clearance, abs=1e-3)
+    assert np.all(predicted.ranges >= settings.clearance - 1e-3)
+
+
+def test_tracks_are_the_same_for_the_same_scans():
+    a = track_box(LidarParams(noise_std=0.05, seed=3), [k * DT for k in range(4)])
+    b = track_box(LidarParams(noise_std=0.05, seed=3), [k * DT for k in range(4)])
+    assert [(t.id, t.velocity) for t in a] == [(t.id, t.velocity) for t in b]
+
+
+@pytest.mark.parametrize("name", ["gap", "gain", "window", "min_speed"])
+def test_bad_tracking_settings_are_refused(name):
+    with pytest.raises(ValueError, match=name):
+        TrackingSettings(**{name: -1.0})
