@@ -116,3 +116,42 @@ def test_the_shipped_moving_scenarios_load_with_a_moving_obstacle(name):
     scenario = sc.load(FIELDS / f"{name}.toml")
     assert any(o.moving for o in scenario.obstacles)
     assert scenario.world().moving
+
+
+@pytest.fixture(scope="module")
+def crossing_runs():
+    scenario = sc.load(FIELDS / "crossing.toml")
+    runs = {}
+    for mode, track in (("variable", True), ("constant", True), ("constant", False)):
+        sim = Simulation(scenario, mode, track_motion=track)
+        estimates = []
+
+        def moving(frame, sim=sim, estimates=estimates):
+            settings = sim.tracker.settings
+            estimates.extend(t.velocity for t in frame.tracks if t.moving(settings))
+
+        runs[mode, track] = (sim.run(moving), sim, estimates)
+    return runs
+
+
+@pytest.mark.parametrize("mode", ["variable", "constant"])
+def test_with_tracking_the_truck_lets_the_crossing_box_pass_and_reaches_the_goal(
+    crossing_runs, mode
+):
+    """The box is tracked as moving over several cycles, each estimate within the ray-spacing
+    bound of its true (5, 0) m/s (2 s / dt with s the spacing at the LIDAR's 100 m range;
+    tests/sensing/test_tracking.py)."""
+    summary, _, estimates = crossing_runs[mode, True]
+    assert summary["outcome"] == "reached"
+    assert summary["min_clearance_m"] > 0.0
+    assert len(estimates) >= 3
+    bound = 2.0 * 100.0 * math.radians(0.5) / 0.5
+    assert all(math.hypot(vx - 5.0, vy) <= bound for vx, vy in estimates)
+
+
+def test_at_constant_speed_without_tracking_the_truck_runs_into_the_crossing_box(crossing_runs):
+    """The planner that reads each scan as standing still keeps to the straight line, which the
+    box crosses just as the truck (held at 10 m/s) gets there: 80 m in 8 s."""
+    summary, sim, _ = crossing_runs["constant", False]
+    assert summary["outcome"] == "collision"
+    assert 7.0 < sim.t < 9.0
