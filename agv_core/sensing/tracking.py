@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPoint, Point, Polygon
+from shapely.geometry import LineString, MultiPoint, Point, Polygon
 
 from agv_core.sensing.lidar import Scan, scan
 
@@ -47,8 +47,10 @@ class TrackingSettings:
     max_speed: float = 20.0  # a track without a velocity is searched within gate + this * dt
     gain: float = 0.5  # velocity filter: v += gain (measured - v)
     min_speed: float = 1.0  # slower estimates count as at rest
-    min_updates: int = 2  # velocity measurements before a track counts as moving
+    min_updates: int = 1  # velocity measurements before a track counts as moving
     max_turn_deg: float = 30.0  # the last min_updates measurements point within this of v
+    outline_tol: float = 0.3  # a return this close to the outline seen before lies on it
+    max_on_outline: float = 0.8  # a larger share of returns on it: the object stood
     keep: float = 1.0  # a track unseen for longer than this is dropped
     window: float = 4.0  # the sweep lasts this long after the truck's earliest arrival
     accel: float = 3.0  # the truck's acceleration bound for its earliest arrival [m/s^2]
@@ -75,7 +77,7 @@ class TrackingSettings:
             raise ValueError("TrackingSettings: min_updates >= 1 and occlusion_rays >= 0")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Piece:
     """The returns of one object in one scan (world frame).
 
@@ -89,7 +91,7 @@ class Piece:
     whole: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Track:
     """An object followed over scans; ``velocity`` is None until two whole sightings."""
 
@@ -102,13 +104,14 @@ class Track:
     anchor: tuple[float, float] | None = None  # centroid of the last whole sighting
     anchor_t: float = 0.0
     anchor_sensor: tuple[float, float] = (0.0, 0.0)  # where the sensor was then
+    anchor_points: np.ndarray | None = None  # and what it saw
     measured: tuple[tuple[float, float], ...] = ()  # the last min_updates measurements
     evident: tuple[bool, ...] = ()  # whether each moved more than the view can explain
 
     def moving(self, settings: TrackingSettings) -> bool:
         """Whether the track counts as moving: at least ``min_updates`` measurements, a
         filtered speed of at least ``min_speed``, and each of the last ``min_updates``
-        measurements evident (``_view_shift``) and within ``max_turn_deg`` of the filtered
+        measurements evident (``_evident``) and within ``max_turn_deg`` of the filtered
         direction (the jumps of a standing object's centroid as the view changes are not)."""
         if self.velocity is None or self.updates < settings.min_updates:
             return False
@@ -222,7 +225,25 @@ def _view_shift(piece: Piece, before: tuple[float, float], sensed: Scan) -> floa
     b = math.atan2(cy - sensed.y, cx - sensed.x)
     turn = abs(math.remainder(b - a, 2.0 * math.pi))
     spacing = math.hypot(cx - sensed.x, cy - sensed.y) * math.radians(sensed.params.resolution_deg)
-    return piece.extent * turn + spacing + 2.0 * sensed.params.noise_std
+    return piece.extent * turn + 2.0 * spacing + 2.0 * sensed.params.noise_std
+
+
+def _on_outline(points: np.ndarray, before: np.ndarray, tol: float) -> float:
+    """The share of ``points`` within ``tol`` of the polyline through ``before``."""
+    outline = LineString(before) if len(before) > 1 else Point(before[0])
+    return float(np.mean(shapely.distance(shapely.points(points), outline) <= tol))
+
+
+def _evident(
+    track: Track, piece: Piece, sensed: Scan, shift: tuple[float, float], s: TrackingSettings
+) -> bool:
+    """Whether a displacement of the centroid shows motion: larger than ``_view_shift``, and
+    with fewer than ``max_on_outline`` of the returns on the outline seen before (a standing
+    object's faces seen both times lie where they lay, whatever its centroid did)."""
+    if math.hypot(*shift) <= _view_shift(piece, track.anchor_sensor, sensed):
+        return False
+    tol = s.outline_tol + 2.0 * sensed.params.noise_std
+    return _on_outline(piece.points, track.anchor_points, tol) < s.max_on_outline
 
 
 def _updated(
@@ -236,11 +257,13 @@ def _updated(
         return seen
     here = (sensed.x, sensed.y)
     if track.anchor is None or t <= track.anchor_t:
-        return replace(seen, anchor=piece.centroid, anchor_t=t, anchor_sensor=here)
+        return replace(
+            seen, anchor=piece.centroid, anchor_t=t, anchor_sensor=here, anchor_points=piece.points
+        )
     dt = t - track.anchor_t
     shift = (piece.centroid[0] - track.anchor[0], piece.centroid[1] - track.anchor[1])
     m = (shift[0] / dt, shift[1] / dt)
-    evident = math.hypot(*shift) > _view_shift(piece, track.anchor_sensor, sensed)
+    evident = _evident(track, piece, sensed, shift, settings)
     if track.velocity is None:
         v = m
     else:
@@ -255,6 +278,7 @@ def _updated(
         anchor=piece.centroid,
         anchor_t=t,
         anchor_sensor=here,
+        anchor_points=piece.points,
     )
 
 
@@ -289,7 +313,8 @@ class Tracker:
             if j not in claimed:
                 anchor = piece.centroid if piece.whole else None
                 seen.append(Track(self._next_id, t, piece.centroid, piece.points, anchor=anchor,
-                                  anchor_t=t, anchor_sensor=(sensed.x, sensed.y)))  # fmt: skip
+                                  anchor_t=t, anchor_sensor=(sensed.x, sensed.y),
+                                  anchor_points=piece.points if piece.whole else None))  # fmt: skip
                 self._next_id += 1
         self.tracks = tuple(seen + kept)
         return tuple(seen)

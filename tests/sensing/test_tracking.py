@@ -157,3 +157,20 @@ def test_tracks_are_the_same_for_the_same_scans():
 def test_bad_tracking_settings_are_refused(name):
     with pytest.raises(ValueError, match=name):
         TrackingSettings(**{name: -1.0})
+
+
+def test_a_standing_box_beside_a_fast_truck_is_not_taken_for_moving():
+    """Passing a 6 x 6 m box 8 m to the side at 15 m/s the view of it turns, the faces seen
+    change and its centroid shifts by more than 1 m/s x DT; its returns still lie on the outline
+    seen before, so the measurement is not evident and the box does not count as moving."""
+    standing = box((8.0, 30.0), 6.0, 6.0)
+    settings = TrackingSettings()
+    tracker = Tracker(settings)
+    estimates = []
+    for k in range(4):
+        t = k * DT
+        for track in tracker.update(scan((0.0, 15.0 * t, math.pi / 2), [standing]), t):
+            assert not track.moving(settings)
+            if track.velocity is not None:
+                estimates.append(math.hypot(*track.velocity))
+    assert max(estimates) > settings.min_speed  # the centroid alone would have said it moves
