@@ -232,19 +232,8 @@ class Simulation:
         if self.outcome != "running":
             return self.frame
         state = self.plant.state
-        pose = (state.front_x, state.front_y, state.psi)
-        obstacles = self._obstacles
-        if self.world.moving:
-            obstacles = ObstacleSet.from_polygons(self.world.at(state.t).obstacles)
-        sensed = scan(pose, obstacles, self.scenario.lidar, index=len(self.trace.replans))
-        perceived = self._perceived(sensed)
-        tracks: tuple[Track, ...] = ()
-        if self.track_motion:
-            tracks = self.tracker.update(perceived, state.t)
-            top = self.planner.settings.U_threshold if self.mode == "variable" else state.u
-            perceived = predicted_scan(
-                perceived, tracks, max(state.u, 0.0), max(top, state.u), self.tracker.settings
-            )
+        sensed = self._scan(state)
+        perceived, tracks = self._predicted(self._perceived(sensed), state)
         region = self._partition(perceived, max(state.u, 0.0))
         plan = self._plan(state, region)
         self._record_replan(plan)
@@ -287,6 +276,25 @@ class Simulation:
         )
 
     # -- parts ------------------------------------------------------------------------------
+    def _scan(self, state: PlantState) -> Scan:
+        """The LIDAR's scan from the planning point, of the obstacles where they are now."""
+        obstacles = self._obstacles
+        if self.world.moving:
+            obstacles = ObstacleSet.from_polygons(self.world.at(state.t).obstacles)
+        pose = (state.front_x, state.front_y, state.psi)
+        return scan(pose, obstacles, self.scenario.lidar, index=len(self.trace.replans))
+
+    def _predicted(self, perceived: Scan, state: PlantState) -> tuple[Scan, tuple[Track, ...]]:
+        """With ``track_motion``: the scan's objects tracked, and the scan shortened to where
+        the moving ones may be when the truck gets there (``predicted_scan``; the truck
+        accelerates up to U_threshold, or holds its speed in constant mode)."""
+        if not self.track_motion:
+            return perceived, ()
+        tracks = self.tracker.update(perceived, state.t)
+        U = max(state.u, 0.0)
+        top = max(self.planner.settings.U_threshold if self.mode == "variable" else U, U)
+        return predicted_scan(perceived, tracks, U, top, self.tracker.settings), tracks
+
     def _perceived(self, sensed: Scan) -> Scan:
         """The scan the region processor reads: with dropped returns filled where the gap they
         leave is narrower than the truck with its margins (``fill_dropouts``)."""
