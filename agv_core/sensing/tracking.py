@@ -52,14 +52,17 @@ class TrackingSettings:
     outline_tol: float = 0.3  # a return this close to the outline seen before lies on it
     max_on_outline: float = 0.8  # a larger share of returns on it: the object stood
     keep: float = 1.0  # a track unseen for longer than this is dropped
-    window: float = 4.0  # the sweep lasts this long after the truck's earliest arrival
+    window: float = 8.0  # the sweep lasts at most this long after the truck's earliest arrival
+    pass_time: float = 1.5  # and this long after the truck would get there at its present speed
+    slow_speed: float = 2.0  # the present speed taken is at least this
     accel: float = 3.0  # the truck's acceleration bound for its earliest arrival [m/s^2]
     reach: float = 3.0  # how far ahead of the sensor the truck's margin reaches
     clearance: float = 3.0  # a sweep is cut before it comes this close to the sensor
     thickness: float = 0.5  # a sweep is widened by this (the seen face has no depth)
 
     def __post_init__(self) -> None:
-        for name in ("gap", "max_extent", "gate", "max_speed", "window", "accel"):
+        names = ("gap", "max_extent", "gate", "max_speed", "window", "pass_time", "slow_speed")
+        for name in (*names, "accel"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"TrackingSettings.{name}: must be > 0, got {value}")
@@ -348,15 +351,21 @@ def swept(points: np.ndarray, velocity: Sequence[float], t0: float, t1: float, w
 def _sweep_for(
     track: Track, sensor: Point, speed: float, top: float, settings: TrackingSettings
 ) -> Polygon | None:
-    """The sweep of one moving track from the truck's earliest arrival at it to ``window``
-    later, cut short before it comes within ``clearance`` of the sensor; None if the object
-    itself is that close already."""
+    """The sweep of one moving track over [t0, t1], cut short before it comes within
+    ``clearance`` of the sensor; None if the object itself is that close already.
+
+    t0 is the truck's earliest arrival at the sweep (``earliest_arrival``, less ``reach``);
+    t1 is ``pass_time`` after the truck would reach the object where it is now at its present
+    speed (at least ``slow_speed``), at least ``pass_time`` and at most ``window`` after t0.
+    """
     s = settings
     points = track.points
     full = swept(points, track.velocity, 0.0, s.window + 60.0, s.thickness)
     d = float(shapely.distance(full, sensor))
     t0 = earliest_arrival(max(d - s.reach, 0.0), speed, s.accel, top)
-    t1 = t0 + s.window
+    d_now = max(float(shapely.distance(MultiPoint(points), sensor)) - s.reach, 0.0)
+    t_late = d_now / max(speed, s.slow_speed) + s.pass_time
+    t1 = min(t0 + s.window, max(t0 + s.pass_time, t_late))
 
     def near(t_end: float) -> bool:
         shape = swept(points, track.velocity, t0, t_end, s.thickness)

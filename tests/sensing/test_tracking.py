@@ -107,9 +107,11 @@ def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_wil
     """The box's near face (y = 39) crosses the sensor's line; the truck at 10 m/s (3 m/s^2,
     at most 20 m/s) can reach the sweep (d = 39 - 0.5 thickness, less the 3 m reach) at the
     earliest at t0 with 10 t0 + 1.5 t0^2 = 35.5; the face is then at x in [-22, -18] + 5 t0,
-    which still lies left of the line, and sweeps over it during the 4 s window after t0. So
+    which still lies left of the line. The sweep lasts until 1.5 s after the truck, holding
+    10 m/s, would reach the face's nearest return where it is now ((-13, 39) at t = 1 s,
+    41.1 m away, less the 3 m reach), by when the face has crossed the line. So
     the ray straight ahead ends on the widened face, at 39 - 0.5 m, give or take what the
-    estimate's error across (its vy) moves the face by t0 + window; and the ray to the box's
+    estimate's error across (its vy) moves the face by t1; and the ray to the box's
     present place keeps its own return."""
     settings = TrackingSettings()
     params = LidarParams()
@@ -121,21 +123,23 @@ def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_wil
     assert track.moving(settings)
     t_now = 2 * DT
     t0 = (-10.0 + math.sqrt(100.0 + 2 * 3.0 * 35.5)) / 3.0
-    assert -22.0 + 5.0 * (t_now + t0) < 0.0 < 18.0 + 5.0 * (t_now + t0 + settings.window)
+    t1 = (math.hypot(39.0, 20.0 - 5.0 * t_now - 2.0) - 3.0) / 10.0 + settings.pass_time
+    assert -22.0 + 5.0 * (t_now + t0) < 0.0 < -22.0 + 5.0 * (t_now + t1)
     predicted = predicted_scan(sensed, tracks, 10.0, 20.0, settings)
     ahead = int(np.argmin(np.abs(sensed.angles - math.pi / 2)))
     assert not sensed.hit[ahead]
     assert predicted.hit[ahead]
-    drift = abs(track.velocity[1]) * (t0 + settings.window)
+    drift = abs(track.velocity[1]) * t1
     assert abs(predicted.ranges[ahead] - (39.0 - settings.thickness)) <= drift + 0.02
     toward = int(np.argmin(np.abs(sensed.angles - math.atan2(39.0, -20.0 + 5.0 * t_now))))
     assert sensed.hit[toward] and predicted.ranges[toward] == sensed.ranges[toward]
 
 
 def test_an_oncoming_box_is_predicted_only_until_it_comes_within_the_clearance():
-    """A box coming straight at the standing sensor at 10 m/s, 29 m away, would sweep over it
-    within the 4 s window; the sweep is cut where it comes within ``clearance`` of the sensor,
-    so the ray ahead ends at 3 m and no ray ends nearer."""
+    """A box coming straight at the standing sensor at 10 m/s, 29 m away: the sweep would last
+    until (29 - 3) m / 2 m/s (the slowest speed taken) + 1.5 s, capped at 8 s after t0 = 0,
+    and covers the sensor; it is cut where it comes within ``clearance`` of the sensor, so the
+    ray ahead ends at 3 m and no ray ends nearer."""
     settings = TrackingSettings()
     tracker = Tracker(settings)
     for t in [k * DT for k in range(3)]:
