@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -29,7 +29,9 @@ __all__ = [
     "Track",
     "Tracker",
     "TrackingSettings",
+    "covered",
     "earliest_arrival",
+    "meeting",
     "pieces",
     "predicted_scan",
     "swept",
@@ -55,6 +57,7 @@ class TrackingSettings:
     window: float = 8.0  # the sweep lasts at most this long after the truck's earliest arrival
     pass_time: float = 1.5  # and this long after the truck would get there at its present speed
     slow_speed: float = 2.0  # the present speed taken is at least this
+    horizon: float = 10.0  # an object the truck cannot meet within this long is not swept
     accel: float = 3.0  # the truck's acceleration bound for its earliest arrival [m/s^2]
     reach: float = 3.0  # how far ahead of the sensor the truck's margin reaches
     clearance: float = 3.0  # a sweep is cut before it comes this close to the sensor
@@ -62,6 +65,7 @@ class TrackingSettings:
 
     def __post_init__(self) -> None:
         names = ("gap", "max_extent", "gate", "max_speed", "window", "pass_time", "slow_speed")
+        names += ("horizon",)
         for name in (*names, "accel"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -348,27 +352,71 @@ def swept(points: np.ndarray, velocity: Sequence[float], t0: float, t1: float, w
     return hull.buffer(width, quad_segs=2)
 
 
+def covered(t: float, speed: float, accel: float, top: float) -> float:
+    """The distance [m] a truck at ``speed`` covers in ``t`` s accelerating at ``accel`` up to
+    ``top`` (the inverse of ``earliest_arrival``)."""
+    speed = min(max(speed, 0.0), top)
+    t_top = (top - speed) / accel
+    if t > t_top:
+        return speed * t_top + 0.5 * accel * t_top**2 + top * (t - t_top)
+    return speed * t + 0.5 * accel * t**2
+
+
+def meeting(
+    points: np.ndarray,
+    velocity: Sequence[float],
+    sensor: Point,
+    reach: float,
+    cover: Callable[[float], float],
+    horizon: float,
+) -> float | None:
+    """The first time in [0, horizon] at which the truck, covering ``cover(t)`` metres by time
+    t, can be within ``reach`` of the moving points; None if it cannot within the horizon.
+    Sampled every 0.1 s, then refined by bisection to 1 ms."""
+    v = np.asarray(velocity, dtype=float)
+
+    def apart(t: float) -> float:
+        return float(shapely.distance(MultiPoint(points + v * t), sensor)) - reach - cover(t)
+
+    times = np.linspace(0.0, horizon, max(2, round(horizon / 0.1) + 1))
+    moved = points[None, :, :] + times[:, None, None] * v
+    gaps = shapely.distance(shapely.multipoints(moved), sensor) - reach
+    met = np.flatnonzero(gaps <= np.array([cover(t) for t in times]))
+    if len(met) == 0:
+        return None
+    if met[0] == 0:
+        return 0.0
+    lo, hi = float(times[met[0] - 1]), float(times[met[0]])
+    while hi - lo > 1e-3:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if apart(mid) <= 0.0 else (mid, hi)
+    return hi
+
+
 def _sweep_for(
     track: Track, sensor: Point, speed: float, top: float, settings: TrackingSettings
 ) -> Polygon | None:
     """The sweep of one moving track over [t0, t1], cut short before it comes within
-    ``clearance`` of the sensor; None if the object itself is that close already.
+    ``clearance`` of the sensor; None if the truck cannot meet the object within ``horizon``
+    or the object is that close already.
 
-    t0 is the truck's earliest arrival at the sweep (``earliest_arrival``, less ``reach``);
-    t1 is ``pass_time`` after the truck would reach the object where it is now at its present
-    speed (at least ``slow_speed``), at least ``pass_time`` and at most ``window`` after t0.
+    t0 is the earliest time the truck, accelerating, can be within ``reach`` of the object
+    where the object is then (``meeting``); t1 is ``pass_time`` after the time it would be,
+    holding its present speed (at least ``slow_speed``), at least ``pass_time`` and at most
+    ``window`` after t0.
     """
     s = settings
-    points = track.points
-    full = swept(points, track.velocity, 0.0, s.window + 60.0, s.thickness)
-    d = float(shapely.distance(full, sensor))
-    t0 = earliest_arrival(max(d - s.reach, 0.0), speed, s.accel, top)
-    d_now = max(float(shapely.distance(MultiPoint(points), sensor)) - s.reach, 0.0)
-    t_late = d_now / max(speed, s.slow_speed) + s.pass_time
-    t1 = min(t0 + s.window, max(t0 + s.pass_time, t_late))
+    points, v = track.points, track.velocity
+    t0 = meeting(points, v, sensor, s.reach, lambda t: covered(t, speed, s.accel, top), s.horizon)
+    if t0 is None:
+        return None
+    slow = max(speed, s.slow_speed)
+    t_late = meeting(points, v, sensor, s.reach, lambda t: slow * t, s.horizon)
+    t_late = s.horizon if t_late is None else t_late
+    t1 = min(t0 + s.window, max(t0, t_late) + s.pass_time)
 
     def near(t_end: float) -> bool:
-        shape = swept(points, track.velocity, t0, t_end, s.thickness)
+        shape = swept(points, v, t0, t_end, s.thickness)
         return float(shapely.distance(shape, sensor)) < s.clearance
 
     if near(t0):
@@ -379,7 +427,7 @@ def _sweep_for(
             mid = 0.5 * (lo + hi)
             lo, hi = (lo, mid) if near(mid) else (mid, hi)
         t1 = lo
-    return swept(points, track.velocity, t0, t1, s.thickness)
+    return swept(points, v, t0, t1, s.thickness)
 
 
 def predicted_scan(

@@ -4,12 +4,15 @@ import math
 
 import numpy as np
 import pytest
+from shapely.geometry import Point
 
 from agv_core.sensing import LidarParams, box, scan
 from agv_core.sensing.tracking import (
     Tracker,
     TrackingSettings,
+    covered,
     earliest_arrival,
+    meeting,
     pieces,
     predicted_scan,
 )
@@ -38,6 +41,20 @@ def test_earliest_arrival_against_hand_computed_times():
     assert earliest_arrival(0.0, 10.0, 3.0, 20.0) == 0.0
     # from rest: t = sqrt(2 d / a)
     assert earliest_arrival(6.0, 0.0, 3.0, 20.0) == pytest.approx(2.0)
+
+
+def test_meeting_times_against_hand_computed_ones():
+    """Points 29 m ahead closing at 10 m/s, met within 3 m: by a truck holding 10 m/s when
+    26 - 10 t = 10 t; by one from rest at 3 m/s^2 when 26 - 10 t = 1.5 t^2; never, within
+    10 s, by one that stands while they move away."""
+    points = np.array([[0.0, 29.0], [1.0, 29.0]])
+    sensor = Point(0.0, 0.0)
+    v = (0.0, -10.0)
+    assert meeting(points, v, sensor, 3.0, lambda t: 10.0 * t, 10.0) == pytest.approx(1.3, abs=2e-3)
+    from_rest = meeting(points, v, sensor, 3.0, lambda t: covered(t, 0.0, 3.0, 20.0), 10.0)
+    assert from_rest == pytest.approx(2.0, abs=2e-3)
+    assert meeting(points, (0.0, 10.0), sensor, 3.0, lambda t: 0.0, 10.0) is None
+    assert covered(10.0 / 3.0, 10.0, 3.0, 20.0) == pytest.approx(50.0)
 
 
 def test_a_box_in_front_of_a_wall_cuts_it_in_two_and_only_the_box_is_whole():
@@ -105,11 +122,10 @@ def test_a_piece_hidden_at_one_end_measures_no_velocity():
 
 def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_will_be():
     """The box's near face (y = 39) crosses the sensor's line; the truck at 10 m/s (3 m/s^2,
-    at most 20 m/s) can reach the sweep (d = 39 - 0.5 thickness, less the 3 m reach) at the
-    earliest at t0 with 10 t0 + 1.5 t0^2 = 35.5; the face is then at x in [-22, -18] + 5 t0,
-    which still lies left of the line. The sweep lasts until 1.5 s after the truck, holding
-    10 m/s, would reach the face's nearest return where it is now ((-13, 39) at t = 1 s,
-    41.1 m away, less the 3 m reach), by when the face has crossed the line. So
+    at most 20 m/s) can come within the 3 m reach of the face, 39 m or more away, no sooner
+    than t0 with 10 t0 + 1.5 t0^2 = 36; the face is then at x in [-22, -18] + 5 (1 + t0),
+    which still lies left of the line. Holding 10 m/s the truck meets the face no sooner than
+    (39 - 3) / 10 s, and the sweep lasts 1.5 s beyond, by when the face has crossed the line. So
     the ray straight ahead ends on the widened face, at 39 - 0.5 m, give or take what the
     estimate's error across (its vy) moves the face by t1; and the ray to the box's
     present place keeps its own return."""
@@ -122,8 +138,8 @@ def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_wil
     (track,) = tracks
     assert track.moving(settings)
     t_now = 2 * DT
-    t0 = (-10.0 + math.sqrt(100.0 + 2 * 3.0 * 35.5)) / 3.0
-    t1 = (math.hypot(39.0, 20.0 - 5.0 * t_now - 2.0) - 3.0) / 10.0 + settings.pass_time
+    t0 = (-10.0 + math.sqrt(100.0 + 2 * 3.0 * 36.0)) / 3.0
+    t1 = 36.0 / 10.0 + settings.pass_time
     assert -22.0 + 5.0 * (t_now + t0) < 0.0 < -22.0 + 5.0 * (t_now + t1)
     predicted = predicted_scan(sensed, tracks, 10.0, 20.0, settings)
     ahead = int(np.argmin(np.abs(sensed.angles - math.pi / 2)))
@@ -136,10 +152,11 @@ def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_wil
 
 
 def test_an_oncoming_box_is_predicted_only_until_it_comes_within_the_clearance():
-    """A box coming straight at the standing sensor at 10 m/s, 29 m away: the sweep would last
-    until (29 - 3) m / 2 m/s (the slowest speed taken) + 1.5 s, capped at 8 s after t0 = 0,
-    and covers the sensor; it is cut where it comes within ``clearance`` of the sensor, so the
-    ray ahead ends at 3 m and no ray ends nearer."""
+    """A box coming straight at the standing sensor at 10 m/s, its face 29 m away: the truck,
+    from rest at 3 m/s^2, meets it (within the 3 m reach) at t0 with 26 - 10 t0 = 1.5 t0^2,
+    t0 = 2 s; at the slowest speed taken, 2 m/s, at 26 / 12 s; the sweep lasts until 1.5 s
+    after that, when the face would be past the sensor; it is cut where it comes within
+    ``clearance`` of the sensor, so the ray ahead ends at 3 m and no ray ends nearer."""
     settings = TrackingSettings()
     tracker = Tracker(settings)
     for t in [k * DT for k in range(3)]:
