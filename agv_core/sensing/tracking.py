@@ -55,7 +55,7 @@ class TrackingSettings:
     max_on_outline: float = 0.8  # a larger share of returns on it: the object stood
     keep: float = 1.0  # a track unseen for longer than this is dropped
     window: float = 8.0  # the sweep lasts at most this long after the truck's earliest arrival
-    pass_time: float = 1.5  # and this long after the truck would get there at its present speed
+    pass_length: float = 10.0  # and as long after its present-speed meeting as this takes
     slow_speed: float = 2.0  # the present speed taken is at least this
     horizon: float = 10.0  # an object the truck cannot meet within this long is not swept
     accel: float = 3.0  # the truck's acceleration bound for its earliest arrival [m/s^2]
@@ -64,7 +64,7 @@ class TrackingSettings:
     thickness: float = 0.5  # a sweep is widened by this (the seen face has no depth)
 
     def __post_init__(self) -> None:
-        names = ("gap", "max_extent", "gate", "max_speed", "window", "pass_time", "slow_speed")
+        names = ("gap", "max_extent", "gate", "max_speed", "window", "pass_length", "slow_speed")
         names += ("horizon",)
         for name in (*names, "accel"):
             value = getattr(self, name)
@@ -401,9 +401,9 @@ def _sweep_for(
     or the object is that close already.
 
     t0 is the earliest time the truck, accelerating, can be within ``reach`` of the object
-    where the object is then (``meeting``); t1 is ``pass_time`` after the time it would be,
-    holding its present speed (at least ``slow_speed``), at least ``pass_time`` and at most
-    ``window`` after t0.
+    where the object is then (``meeting``); t1 is the time it would be, holding its present
+    speed (at least ``slow_speed``), plus the time that speed takes over ``pass_length`` (the
+    truck's length, the object's depth and the margins), at most ``window`` after t0.
     """
     s = settings
     points, v = track.points, track.velocity
@@ -413,7 +413,7 @@ def _sweep_for(
     slow = max(speed, s.slow_speed)
     t_late = meeting(points, v, sensor, s.reach, lambda t: slow * t, s.horizon)
     t_late = s.horizon if t_late is None else t_late
-    t1 = min(t0 + s.window, max(t0, t_late) + s.pass_time)
+    t1 = min(t0 + s.window, max(t0, t_late) + s.pass_length / slow)
 
     def near(t_end: float) -> bool:
         shape = swept(points, v, t0, t_end, s.thickness)

@@ -125,7 +125,8 @@ def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_wil
     at most 20 m/s) can come within the 3 m reach of the face, 39 m or more away, no sooner
     than t0 with 10 t0 + 1.5 t0^2 = 36; the face is then at x in [-22, -18] + 5 (1 + t0),
     which still lies left of the line. Holding 10 m/s the truck meets the face no sooner than
-    (39 - 3) / 10 s, and the sweep lasts 1.5 s beyond, by when the face has crossed the line. So
+    (39 - 3) / 10 s, and the sweep lasts 10 m / 10 m/s beyond, by when the face has crossed
+    the line. So
     the ray straight ahead ends on the widened face, at 39 - 0.5 m, give or take what the
     estimate's error across (its vy) moves the face by t1; and the ray to the box's
     present place keeps its own return."""
@@ -139,7 +140,7 @@ def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_wil
     assert track.moving(settings)
     t_now = 2 * DT
     t0 = (-10.0 + math.sqrt(100.0 + 2 * 3.0 * 36.0)) / 3.0
-    t1 = 36.0 / 10.0 + settings.pass_time
+    t1 = 36.0 / 10.0 + settings.pass_length / 10.0
     assert -22.0 + 5.0 * (t_now + t0) < 0.0 < -22.0 + 5.0 * (t_now + t1)
     predicted = predicted_scan(sensed, tracks, 10.0, 20.0, settings)
     ahead = int(np.argmin(np.abs(sensed.angles - math.pi / 2)))
@@ -154,8 +155,8 @@ def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_wil
 def test_an_oncoming_box_is_predicted_only_until_it_comes_within_the_clearance():
     """A box coming straight at the standing sensor at 10 m/s, its face 29 m away: the truck,
     from rest at 3 m/s^2, meets it (within the 3 m reach) at t0 with 26 - 10 t0 = 1.5 t0^2,
-    t0 = 2 s; at the slowest speed taken, 2 m/s, at 26 / 12 s; the sweep lasts until 1.5 s
-    after that, when the face would be past the sensor; it is cut where it comes within
+    t0 = 2 s; at the slowest speed taken, 2 m/s, at 26 / 12 s; the sweep lasts until 10 m /
+    2 m/s after that, when the face would be past the sensor; it is cut where it comes within
     ``clearance`` of the sensor, so the ray ahead ends at 3 m and no ray ends nearer."""
     settings = TrackingSettings()
     tracker = Tracker(settings)
