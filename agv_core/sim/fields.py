@@ -74,6 +74,10 @@ class FieldSpec:
       of its rays that return nothing (``[lidar] noise_std``, ``dropout``); the noise's seed
       follows from (``seed``, ``index``), so a field sees the same scans at every start speed
       and on every rerun.
+    - ``moving_share``, ``moving_speed_min``, ``moving_speed_max``: each obstacle moves with
+      probability ``moving_share``, at a constant velocity (``[[obstacles]] velocity``) of a
+      speed drawn uniformly in [min, max] m/s in a uniformly drawn direction. These draws come
+      from a stream of their own, so the layout is the same whatever the share.
     - ``planner_overrides``: more ``[planner]`` settings of the scenario files, as (key, value)
       pairs (docs/scenarios.md), e.g. cost weights, or wall-time caps lifted so that runs do not
       depend on machine load; a ``U_threshold`` here replaces the one from the margin.
@@ -96,6 +100,9 @@ class FieldSpec:
     goal_tolerance: float = 15.0
     lidar_noise_std: float = 0.0
     lidar_dropout: float = 0.0
+    moving_share: float = 0.0
+    moving_speed_min: float = 2.0
+    moving_speed_max: float = 8.0
     planner_overrides: tuple[tuple[str, float | int | bool], ...] = ()
 
     def __post_init__(self) -> None:
@@ -149,6 +156,14 @@ def _check_spec(s: FieldSpec) -> None:
     for name, top in (("lidar_noise_std", MAX_NOISE_STD), ("lidar_dropout", MAX_DROPOUT)):
         if not 0.0 <= getattr(s, name) <= top:
             raise FieldSpecError(name, f"must be within [0, {top:g}], got {getattr(s, name)!r}")
+    if not 0.0 <= s.moving_share <= 1.0:
+        raise FieldSpecError("moving_share", f"must be within [0, 1], got {s.moving_share!r}")
+    if not 0.0 <= s.moving_speed_min <= s.moving_speed_max <= LIMITS.obstacle_speed:
+        raise FieldSpecError(
+            "moving_speed_max",
+            f"need 0 <= moving_speed_min <= moving_speed_max <= {LIMITS.obstacle_speed:g} m/s, "
+            f"got {s.moving_speed_min!r} and {s.moving_speed_max!r}",
+        )
     if s.size_max < s.size_min:
         raise FieldSpecError("size_max", f"must be >= size_min ({s.size_min}), got {s.size_max}")
     _check_limits(s)
@@ -288,7 +303,27 @@ def draw_obstacles(spec: FieldSpec, attempt: int = 0) -> tuple[Obstacle, ...]:
                 break
         else:
             raise RuntimeError(f"{spec.name}: could not place an obstacle in {MAX_DRAWS} draws")
-    return tuple(obstacles)
+    return _set_moving(tuple(obstacles), spec, attempt)
+
+
+MOVING_STREAM = 1  # the velocities' generator: (seed, index, attempt, MOVING_STREAM)
+
+
+def _set_moving(obstacles: tuple[Obstacle, ...], spec: FieldSpec, attempt: int):
+    """Give each obstacle a velocity with probability ``moving_share``."""
+    if spec.moving_share == 0.0:
+        return obstacles
+    rng = np.random.default_rng((spec.seed, spec.index, attempt, MOVING_STREAM))
+    moved = []
+    for obstacle in obstacles:
+        moves, speed = rng.random() < spec.moving_share, rng.uniform(0.0, 1.0)
+        heading = rng.uniform(0.0, 2.0 * math.pi)
+        if moves:
+            speed = spec.moving_speed_min + speed * (spec.moving_speed_max - spec.moving_speed_min)
+            velocity = np.round(speed * np.array([math.cos(heading), math.sin(heading)]), DECIMALS)
+            obstacle = replace(obstacle, velocity=(float(velocity[0]), float(velocity[1])))
+        moved.append(obstacle)
+    return tuple(moved)
 
 
 def _planner(spec: FieldSpec) -> tuple[tuple[str, float | int | bool], ...]:

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from app.sweep.engine import SweepConfig
 
 PROG = "agv bench fields"
-MODES = ("variable", "constant")
+MODES = ("variable", "constant", "static")  # static: variable speed, no motion tracking
 MAX_WORKERS = 64
 MAX_FIELDS = 100_000
 CLUSTER_INSTALL = "pip install -e '.[cluster]' (in a checkout) or pip install 'agv-mpc[cluster]'"
@@ -35,6 +35,9 @@ GENERATOR_OPTIONS = {
     "goal_tolerance": ("--goal-tolerance", "reach radius of the goal [m]"),
     "lidar_noise_std": ("--lidar-noise-std", "LIDAR range noise, standard deviation [m]"),
     "lidar_dropout": ("--lidar-dropout", "share of LIDAR rays that return nothing"),
+    "moving_share": ("--moving-share", "share of the obstacles that move"),
+    "moving_speed_min": ("--moving-speed-min", "slowest moving obstacle [m/s]"),
+    "moving_speed_max": ("--moving-speed-max", "fastest moving obstacle [m/s]"),
 }
 DEFAULT_SPEEDS = "10,15,20,25"
 
@@ -60,6 +63,12 @@ PRESETS = {
         "a tenth of its rays dropped",
         DEFAULT_SPEEDS,
         {"density": 4.0, "lidar_noise_std": 0.3, "lidar_dropout": 0.1},
+    ),
+    "moving": Preset(
+        "fields twice as dense as the default where half the obstacles move at 2-8 m/s "
+        "(run --modes variable,constant,static for the ablation without tracking)",
+        "10,15,20",
+        {"density": 4.0, "moving_share": 0.5, "moving_speed_min": 2.0, "moving_speed_max": 8.0},
     ),
 }
 
@@ -98,7 +107,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         + "; the options given replace the preset's",
     )
     parser.add_argument(
-        "--modes", default="variable,constant", help="modes (default: variable,constant)"
+        "--modes",
+        default="variable,constant",
+        help="modes: variable, constant, or static (variable speed taking every scan as "
+        "standing: no motion tracking) (default: variable,constant)",
     )
     parser.add_argument(
         "--workers", type=int, default=2, help="local worker processes (default: 2)"
@@ -163,7 +175,7 @@ def parse_modes(text: str) -> tuple[str, ...]:
     modes = tuple(m.strip() for m in text.split(","))
     for mode in modes:
         if mode not in MODES:
-            raise ArgumentError(f"--modes: unknown mode {mode!r} (choose from variable, constant)")
+            raise ArgumentError(f"--modes: unknown mode {mode!r} (choose from {', '.join(MODES)})")
     if len(set(modes)) != len(modes):
         raise ArgumentError(f"--modes: a mode is listed twice: {text}")
     return modes

@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from app.sweep.stats import GroupStats
 
-COLOURS = {"variable": "tab:blue", "constant": "tab:orange"}
+COLOURS = {"variable": "tab:blue", "constant": "tab:orange", "static": "tab:green"}
 
 
 def plot_success_rate(groups: Sequence[GroupStats], path: Path) -> None:

@@ -84,7 +84,7 @@ def parting_line(groups: Sequence[GroupStats]) -> str:
     """Where the variable-speed rate first exceeds the constant-speed one (or that it does not)."""
     modes = {g.mode for g in groups if g.runs}
     if not {"variable", "constant"} <= modes:
-        return "Only one mode was run: there is nothing to compare."
+        return "Variable and constant speed were not both run: there is nothing to compare."
     at = {(g.mode, g.speed): g for g in groups if g.runs}
     speed = parting_speed(groups)
     if speed is None:

@@ -19,6 +19,7 @@ from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import Scenario, parse
 
 _ONE_RUN_AT_A_TIME = threading.Lock()
+STATIC = "static"  # the sweep's ablation: variable speed, every scan taken as standing
 
 
 def straight_time(scenario: Scenario) -> float:
@@ -69,6 +70,7 @@ def run_task(scenario_toml: str, mode: str, speed: float, field: int, seed: int)
         raise ValueError(
             f"field {field}: the scenario starts at {scenario.start.speed}, not {speed}"
         )
+    planner_mode, track = ("variable", False) if mode == STATIC else (mode, True)
     with _ONE_RUN_AT_A_TIME:
-        summary = Simulation(scenario, mode).run()
-    return row_from_summary(summary, scenario, field, seed, speed)
+        summary = Simulation(scenario, planner_mode, track_motion=track).run()
+    return row_from_summary({**summary, "mode": mode}, scenario, field, seed, speed)

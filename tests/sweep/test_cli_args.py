@@ -92,5 +92,22 @@ def test_a_preset_sets_the_generator_and_speeds_and_options_given_replace_them()
     assert (mine.density, mine.size_max) == (5.0, 6.0)
     noisy = generator_spec(parsed("--preset", "noisy", "--lidar-dropout", "0.2"))
     assert (noisy.lidar_noise_std, noisy.lidar_dropout) == (0.3, 0.2)
+    moving = generator_spec(parsed("--preset", "moving"))
+    assert moving.moving_share == 0.5 and moving.lidar_noise_std == 0.0
     plain = generator_spec(parsed())
     assert (plain.density, plain.lidar_noise_std) == (2.0, 0.0)  # FieldSpec's defaults
+
+
+def test_the_static_mode_runs_variable_speed_without_tracking_and_is_named_so():
+    from dataclasses import replace
+
+    from agv_core.sim.fields import FieldSpec, make_field
+    from agv_core.sim.scenario import dumps
+    from app.sweep.command import parse_modes
+    from app.sweep.task import run_task
+
+    assert parse_modes("variable,static") == ("variable", "static")
+    spec = FieldSpec(start_speed=10.0, moving_share=1.0, time_factor=0.01, time_extra=1.0)
+    scenario = make_field(spec)
+    row = run_task(dumps(scenario), "static", 10.0, 0, 0)
+    assert row["mode"] == "static" and row["sim_time_s"] <= replace(spec).time_limit + 0.5

@@ -1,5 +1,6 @@
 """The random field generator: every field loads, is reproducible and respects its zones."""
 
+import math
 from dataclasses import replace
 
 import pytest
@@ -108,6 +109,9 @@ def test_planner_settings_go_into_every_file():
         ({"lidar_noise_std": -0.1}, "lidar_noise_std"),
         ({"lidar_noise_std": float("inf")}, "lidar_noise_std"),
         ({"lidar_dropout": 0.95}, "lidar_dropout"),
+        ({"moving_share": 1.5}, "moving_share"),
+        ({"moving_speed_min": 9.0, "moving_speed_max": 8.0}, "moving_speed_max"),
+        ({"moving_speed_max": 51.0}, "moving_speed_max"),
     ],
 )
 def test_bad_parameters_are_refused_naming_the_field(changes, name):
@@ -128,3 +132,18 @@ def test_a_noisy_field_sees_the_same_noise_at_every_speed_and_its_own_per_field(
     path.write_text(sc.dumps(at[10.0]))
     assert sc.load(path).lidar == first
     assert not make_field(FieldSpec(index=2)).lidar.noisy
+
+
+def test_moving_obstacles_keep_the_layout_and_move_within_the_speeds():
+    still = make_field(FieldSpec(index=4, density=6.0))
+    spec = FieldSpec(index=4, density=6.0, moving_share=0.5, moving_speed_min=3.0)
+    moving = make_field(spec)
+    assert [o.polygon().wkt for o in moving.obstacles] == [o.polygon().wkt for o in still.obstacles]
+    assert not any(o.moving for o in still.obstacles)
+    speeds = [math.hypot(*o.velocity) for o in moving.obstacles if o.moving]
+    assert 0 < len(speeds) < len(moving.obstacles)  # 14 obstacles, each moving with p = 0.5
+    assert all(3.0 - 1e-3 <= v <= 8.0 + 1e-3 for v in speeds)  # written in mm/s
+    everyone = make_field(replace(spec, moving_share=1.0))
+    assert all(o.moving for o in everyone.obstacles)
+    at = field_at_speeds(spec, (10.0, 20.0))
+    assert at[10.0].obstacles == at[20.0].obstacles == moving.obstacles
