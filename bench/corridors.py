@@ -1,4 +1,5 @@
-"""Success rates on corridor fields: straight, S-bend and 90 deg corner, per free width and mode.
+"""Success rates on corridor fields: straight, S-bend and 90 deg corner, per free width, mode
+and planner footprint.
 
 Every run is a closed-loop ``Simulation`` of one ``agv_core.sim.corridors`` field under the
 default work budget (so the same arguments give the same table on any machine). The variants of
@@ -7,8 +8,8 @@ from the right-hand wall (``--gaps``; 1.75 m is the processor's erosion distance
 ``reached``; the interval is the 95 % Wilson score interval (``app.sweep.stats.wilson``).
 
     .venv/bin/python bench/corridors.py [--kinds straight s_bend corner] [--widths 4.5 5.5 7 9]
-        [--speeds 6 10] [--gaps 1.75 2.5] [--modes variable constant] [--workers 1]
-        [--json out.json]
+        [--speeds 6 10] [--gaps 1.75 2.5] [--modes variable constant]
+        [--footprints point body] [--workers 1] [--json out.json]
 
 prints one JSON line per run and the Markdown table of docs/benchmark.md, "Corridors".
 """
@@ -24,36 +25,54 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from agv_core.planning.footprint import FOOTPRINTS
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.corridors import KINDS, CorridorSpec, make_corridor
 from app.sweep.stats import wilson
 
 
-def run(kind: str, width: float, speed: float, gap: float, mode: str) -> dict[str, object]:
+def run(
+    kind: str, width: float, speed: float, gap: float, mode: str, footprint: str = "point"
+) -> dict[str, object]:
     """One closed-loop run; its outcome and a few numbers of its summary."""
-    spec = CorridorSpec(kind=kind, free_width=width, start_speed=speed, start_gap=gap)
+    spec = CorridorSpec(
+        kind=kind, free_width=width, start_speed=speed, start_gap=gap, footprint=footprint
+    )
     sim = Simulation(make_corridor(spec), mode)
     s = sim.run()
-    keys = ("outcome", "fallbacks", "min_clearance_m", "min_speed_mps", "time_to_goal_s")
+    keys = (
+        "outcome",
+        "fallbacks",
+        "min_clearance_m",
+        "min_speed_mps",
+        "time_to_goal_s",
+        "solve_time_p50_s",
+        "solve_time_p95_s",
+    )
     return {"kind": kind, "width": width, "speed": speed, "gap": gap, "mode": mode,
-            **{k: s.get(k) for k in keys}}  # fmt: skip
+            "footprint": footprint, **{k: s.get(k) for k in keys}}  # fmt: skip
 
 
 def table(rows: list[dict[str, object]]) -> str:
-    """Markdown table: per kind, width and mode, reached / runs, rate and its interval."""
-    groups: dict[tuple[str, float, str], list[dict[str, object]]] = {}
+    """Markdown table: per kind, width, mode and footprint, reached / runs, rate and its
+    interval."""
+    groups: dict[tuple[str, float, str, str], list[dict[str, object]]] = {}
     for r in rows:
-        groups.setdefault((r["kind"], r["width"], r["mode"]), []).append(r)
-    head = "| corridor | free width [m] | mode | reached / runs | rate | 95 % Wilson | others |"
-    lines = [head, "|---|---|---|---|---|---|---|"]
-    for (kind, width, mode), runs in sorted(
-        groups.items(), key=lambda kv: (KINDS.index(kv[0][0]), kv[0][1], kv[0][2])
+        key = (r["kind"], r["width"], r["mode"], r.get("footprint", "point"))
+        groups.setdefault(key, []).append(r)
+    head = (
+        "| corridor | free width [m] | mode | footprint | reached / runs | rate | 95 % Wilson "
+        "| others |"
+    )
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for (kind, width, mode, foot), runs in sorted(
+        groups.items(), key=lambda kv: (KINDS.index(kv[0][0]), kv[0][1], kv[0][2], kv[0][3])
     ):
         n, k = len(runs), sum(r["outcome"] == "reached" for r in runs)
         lo, hi = wilson(k, n)
         other = sorted({str(r["outcome"]) for r in runs} - {"reached"})
         lines.append(
-            f"| {kind} | {width:g} | {mode} | {k} / {n} | {k / n:.2f} | {lo:.2f}-{hi:.2f} "
+            f"| {kind} | {width:g} | {mode} | {foot} | {k} / {n} | {k / n:.2f} | {lo:.2f}-{hi:.2f} "
             f"| {', '.join(other) or '-'} |"
         )
     return "\n".join(lines)
@@ -66,14 +85,22 @@ def main() -> None:
     parser.add_argument("--speeds", nargs="+", type=float, default=[6.0, 10.0])
     parser.add_argument("--gaps", nargs="+", type=float, default=[1.75, 2.5])
     parser.add_argument("--modes", nargs="+", default=["variable", "constant"])
+    parser.add_argument("--footprints", nargs="+", default=["point"], choices=FOOTPRINTS)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    cases = list(itertools.product(args.kinds, args.widths, args.speeds, args.gaps, args.modes))
+    # the footprints of one start run side by side, so a partial run compares them
+    cases = [
+        (kind, width, speed, gap, mode, foot)
+        for speed, gap, kind, width, mode, foot in itertools.product(
+            args.speeds, args.gaps, args.kinds, args.widths, args.modes, args.footprints
+        )
+    ]
+    rows = []
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(run, *zip(*cases, strict=True)))
-    for r in rows:
-        print(json.dumps(r))
+        for r in pool.map(run, *zip(*cases, strict=True)):
+            print(json.dumps(r), flush=True)
+            rows.append(r)
     print(table(rows))
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))

@@ -51,6 +51,7 @@ from agv_core.planning import (
     ProcessExecutor,
     union_test,
 )
+from agv_core.planning.footprint import FOOTPRINTS
 from agv_core.planning.settings import SOLVERS, default_ipopt_options
 from agv_core.regions import process
 from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan
@@ -281,6 +282,7 @@ def settings_from(args: argparse.Namespace) -> PlannerSettings:
         ipopt=tuple(ipopt.items()),
         codegen=args.codegen,
         solver=args.solver,
+        footprint=args.footprint,
     )
 
 
@@ -321,6 +323,12 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
         help="compiled NLP functions (on: compiled before the drive, cached on disk)",
     )
     parser.add_argument("--solver", choices=SOLVERS, default="ipopt", help="NLP solver")
+    parser.add_argument(
+        "--footprint",
+        choices=FOOTPRINTS,
+        default=d.footprint,
+        help="what the sub-regions keep: the front axle point or the body's circles",
+    )
     parser.add_argument(
         "--budget",
         choices=("work", "wall"),

@@ -21,14 +21,25 @@ from agv_core.planning.executor import (
     SolveJob,
     SolveResult,
 )
+from agv_core.planning.footprint import Circles, body_circles, body_rows, body_violation
 from agv_core.planning.halfplanes import HalfPlaneRegion, local_padded_rows, rows_of
-from agv_core.planning.ocp import IU, MultiPhaseOCP, OCPBounds, OCPParameters, OCPShape
+from agv_core.planning.ocp import (
+    IPSI,
+    IU,
+    IX,
+    IY,
+    MultiPhaseOCP,
+    OCPBounds,
+    OCPParameters,
+    OCPShape,
+)
 from agv_core.planning.plan import Candidate, Goal, PlanningState
 from agv_core.planning.settings import PlannerSettings, horizon_floor, ipopt_dict
 from agv_core.planning.solution import CollocatedSolution, sample
 from agv_core.planning.solver_cache import SolverCache, SolverKey
 from agv_core.planning.stoplines import heading_weights
-from agv_core.planning.warmstart import Guess, best_guess, cold_guess
+from agv_core.planning.transcription import NodeSolution
+from agv_core.planning.warmstart import Guess, best_guess, cold_guess, node_violation
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 
@@ -144,15 +155,28 @@ def degree(settings: PlannerSettings, n_phases: int, intervals: int, points: int
     return min(points, max(MIN_DEGREE, share))
 
 
-def shape_of(settings: PlannerSettings, sequence: Sequence[HalfPlaneRegion], U0: float) -> OCPShape:
+def footprint_circles(settings: PlannerSettings, vehicle: VehicleParams) -> Circles | None:
+    """The body circles of the ``"body"`` footprint, None for the paper's point."""
+    if settings.footprint == "point":
+        return None
+    return body_circles(vehicle, settings.body_circles)
+
+
+def shape_of(
+    settings: PlannerSettings,
+    sequence: Sequence[HalfPlaneRegion],
+    U0: float,
+    circles: tuple[float, ...] = (),
+) -> OCPShape:
     """Phases, mesh and lines per sub-region (``max_lines``, or the most a sub-region has
-    rounded up to a multiple of 4) of a sequence's OCP."""
+    rounded up to a multiple of 4) of a sequence's OCP, for the body circles at ``circles``
+    (none: the point)."""
     s = settings
     most = max(len(rows_of(r)) for r in sequence)
     n_lines = s.max_lines if most <= s.max_lines else 4 * math.ceil(most / 4)
     intervals, points = mesh(s, U0)
     n = len(sequence)
-    return OCPShape(n, intervals, degree(s, n, intervals, points), n_lines)
+    return OCPShape(n, intervals, degree(s, n, intervals, points), n_lines, circles)
 
 
 def solver_key(settings: PlannerSettings, shape: OCPShape, warm: bool, symbolic: str) -> SolverKey:
@@ -271,10 +295,16 @@ def pose(
     only (at constant speed the truck cannot brake).
     """
     s = step.settings
-    shape = shape_of(s, sequence, float(step.xi0[IU]))
+    circles = footprint_circles(s, step.vehicle)
+    offsets = circles.offsets if circles is not None else ()
+    shape = shape_of(s, sequence, float(step.xi0[IU]), offsets)
     ocp = solvers.cache.ocp(shape, solvers.symbolic)
     rows = local_padded_rows(sequence, step.origin, shape.n_lines)
     guess = cold_guess(ocp, step.xi0, rows, step.goal, s) if cold else _guess(ocp, step, rows)
+    nodes, body = guess.nodes, None
+    if circles is not None:
+        body = body_rows(rows, nodes.X, shape.n_col, circles, float(step.xi0[IPSI]))
+        nodes = _body_slack(nodes, rows, body, circles, shape.n_col)
     warm = s.warm_start_duals and guess.kind == "shifted" and _continues_executed(step, guess)
     key = solver_key(s, shape, warm, solvers.symbolic)
     stop = None
@@ -290,6 +320,7 @@ def pose(
         R_lidar=s.R_lidar,
         stop_lines=stop,
         stop_decel=s.stop_decel_share * step.stop_decel,
+        body_rows=body,
     )
     bounds = ocp.bounds(
         OCPBounds(
@@ -300,11 +331,26 @@ def pose(
             U_floor=s.U_floor,
         )
     )
-    args = {"x0": ocp.pack(guess.nodes), "p": params.vector(), **bounds}
+    args = {"x0": ocp.pack(nodes), "p": params.vector(), **bounds}
     if warm:
         args.update(lam_x0=guess.source.lam_x, lam_g0=guess.source.lam_g)
     posed = Posed(ocp=ocp, guess=guess.kind, lbg=bounds["lbg"], ubg=bounds["ubg"])
     return SolveJob(key, args), posed
+
+
+def _body_slack(
+    nodes: NodeSolution, region_rows: np.ndarray, body: np.ndarray, circles: Circles, n_col: int
+) -> NodeSolution:
+    """The guess with each node's slack the largest violation of its body circles' rows: the
+    front circle in its phases' rows, the rear ones in theirs."""
+    front = nodes.X.copy()
+    d, psi = circles.offsets[0], nodes.X[IPSI]
+    front[IX] += d * np.cos(psi)
+    front[IY] += d * np.sin(psi)
+    slack = np.maximum(
+        node_violation(region_rows, front, n_col), body_violation(body, nodes.X, circles.offsets)
+    )
+    return replace(nodes, slack=slack)
 
 
 def _guess(ocp: MultiPhaseOCP, step: Step, rows: np.ndarray) -> Guess:

@@ -62,7 +62,9 @@ class OCPParameters:
     [A, B, C] with A x + B y <= C (Eq. 22); ``goal``, ``phi_g``: target and approach direction.
     ``stop_lines``: (n_lines,) 1 for the rows of the last sub-region that the plan's end must
     keep at least the stopping distance (braking at ``stop_decel`` m/s^2) from, 0 for the
-    others; None: all 0.
+    others; None: all 0. ``body_rows``: with the body footprint, the rows that bind each rear
+    circle at each node but node 0, (n_nodes - 1, n_rear, n_lines, 3)
+    (``footprint.body_rows``); None for the point.
     """
 
     xi0: np.ndarray
@@ -74,11 +76,14 @@ class OCPParameters:
     R_lidar: float
     stop_lines: np.ndarray | None = None
     stop_decel: float = 1.0
+    body_rows: np.ndarray | None = None
 
     def vector(self) -> np.ndarray:
         """p, packed by ``transcription.PARAMETER_TABLE``."""
         n_phases, n_lines = np.shape(self.regions)[:2]
         stop = np.zeros(n_lines) if self.stop_lines is None else self.stop_lines
+        body = np.zeros((0, n_lines, 3)) if self.body_rows is None else self.body_rows
+        n_body = int(np.size(body)) // (3 * n_lines)
         values = {
             "xi0": self.xi0,
             "goal": self.goal,
@@ -89,8 +94,9 @@ class OCPParameters:
             "R_lidar": self.R_lidar,
             "stop_lines": stop,
             "stop_decel": self.stop_decel,
+            "body_rows": body,
         }
-        return ParameterLayout(n_phases, n_lines).pack(values)
+        return ParameterLayout(n_phases, n_lines, n_body).pack(values)
 
 
 @dataclass(frozen=True)
@@ -118,6 +124,7 @@ class _Symbols:
     R_lidar: ca.SX
     stop_lines: ca.SX
     stop_decel: ca.SX
+    body_rows: list
 
 
 class MultiPhaseOCP:
@@ -129,7 +136,7 @@ class MultiPhaseOCP:
         self.mesh = HPMesh.uniform(shape.intervals, shape.degree)
         self.sym = ca.SX if symbolic == "SX" else ca.MX
         self.layout = DecisionLayout(shape)
-        self.parameters = ParameterLayout(shape.n_phases, shape.n_lines)
+        self.parameters = ParameterLayout(shape.n_phases, shape.n_lines, shape.n_body)
         self._g = RowLayout()
         self.nlp = self._build()
         self.lbg, self.ubg = self._g.bounds()
@@ -168,6 +175,8 @@ class MultiPhaseOCP:
         X, Z, durations, slack = self.layout.symbols(w, P.xi0)
         cost_integral, point_costs = self._collocation(X, Z, durations, P)
         self._g.add("region", self._region_rows(X, slack, P), -np.inf, 0.0)
+        if self.shape.n_rear:
+            self._g.add("body", self._body_rows(X, slack, P), -np.inf, 0.0)
         self._path_rows(X[:, 1:])
         self._terminal_rows(X[:, -1], durations, P)
         terminal = self._terminal_cost(X[:, -1], ca.sum1(durations), P)
@@ -210,15 +219,41 @@ class MultiPhaseOCP:
         node the lines marked in ``stop_lines`` are kept by the stopping distance as well
         (``stop_distance(U(T_p))``): the truck can still brake to rest before them, whatever
         its heading there.
+
+        With the body footprint the point is the front circle's centre, d_0 ahead of the front
+        axle point, and the rows come shrunk by the circles' ``shrink`` (``footprint``).
         """
         s = self.shape
+        x, y = self._centres(X, s.circles[0] if s.circles else 0.0)
         rows = []
         for i, abc in enumerate(P.regions):
             for node in range(max(i * s.n_col, 1), (i + 1) * s.n_col + 1):
-                rows.append(abc[:, 0] * X[IX, node] + abc[:, 1] * X[IY, node] - abc[:, 2]
+                rows.append(abc[:, 0] * x[node] + abc[:, 1] * y[node] - abc[:, 2]
                             - slack[node - 1])  # fmt: skip
         stop = stop_distance(X[IU, -1], P.stop_decel, self.vehicle.J_max)
         rows[-1] = rows[-1] + P.stop_lines * stop
+        return ca.vertcat(*rows)
+
+    def _centres(self, X: ca.SX, offset: float) -> tuple[ca.SX, ca.SX]:
+        """x, y of the point ``offset`` [m] ahead of the front axle point along the heading at
+        every node (the front axle point itself for offset 0)."""
+        if offset == 0.0:
+            return X[IX, :], X[IY, :]
+        return (X[IX, :] + offset * ca.cos(X[IPSI, :]),
+                X[IY, :] + offset * ca.sin(X[IPSI, :]))  # fmt: skip
+
+    def _body_rows(self, X: ca.SX, slack: ca.SX, P: _Symbols) -> ca.SX:
+        """A c_x + B c_y - C - slack <= 0 for every rear body circle's centre c at every node
+        but node 0, each with the rows ``body_rows`` chosen for it (Eq. 22 for a circle,
+        ``footprint``); node by node, circle by circle, sharing the node's slack."""
+        s = self.shape
+        rear = [self._centres(X, d) for d in s.circles[1:]]
+        rows = []
+        for node in range(1, s.n_nodes):
+            for j, (x, y) in enumerate(rear):
+                abc = P.body_rows[(node - 1) * s.n_rear + j]
+                rows.append(abc[:, 0] * x[node] + abc[:, 1] * y[node] - abc[:, 2]
+                            - slack[node - 1])  # fmt: skip
         return ca.vertcat(*rows)
 
     def _path_rows(self, X: ca.SX) -> None:

@@ -20,6 +20,7 @@ from agv_core.planning.candidates import (
     Step,
     WarmStarts,
     degree,
+    footprint_circles,
     new_step,
     solve_candidates,
     solver_key,
@@ -87,8 +88,12 @@ class Planner:
         s = self.settings
         phase_counts = phase_counts or range(1, s.max_phases + 1)
         meshes = dict.fromkeys(((s.intervals, s.degree), (s.coarse_intervals, s.coarse_degree)))
+        circles = footprint_circles(s, self.vehicle)
+        offsets = circles.offsets if circles is not None else ()
         keys = [
-            solver_key(s, OCPShape(n, iv, degree(s, n, iv, dg), s.max_lines), warm, self.symbolic)
+            solver_key(
+                s, OCPShape(n, iv, degree(s, n, iv, dg), s.max_lines, offsets), warm, self.symbolic
+            )
             for n in phase_counts
             for iv, dg in meshes
             for warm in (False, True)

@@ -18,6 +18,7 @@ from agv_core.checks import (
 )
 from agv_core.codegen import CODEGEN_MODES, Codegen
 from agv_core.planning.budget import BUDGETS, Budget
+from agv_core.planning.footprint import FOOTPRINTS, Footprint
 
 Mode = Literal["variable", "constant"]
 Solver = Literal["ipopt", "fatrop"]
@@ -93,7 +94,7 @@ def default_warm_options() -> dict[str, object]:
 
 INTEGER_FIELDS = (
     "intervals", "degree", "coarse_intervals", "coarse_degree", "max_lines", "samples",
-    "max_total_nodes", "max_phases",
+    "max_total_nodes", "max_phases", "body_circles",
 )  # fmt: skip
 
 
@@ -150,6 +151,11 @@ class PlannerSettings:
       often than IPOPT and on one OCP does not return (docs/performance.md).
     - ``max_region_violation``: a solution whose soft sub-region constraints are violated by more
       than this [m] at a node is not a success.
+    - ``footprint``: what the sub-regions keep (``agv_core.planning.footprint``). "point"
+      (the default, the paper's Eq. 4 and 22): the front axle point, the processor's margin
+      covering half the truck's width; "body": ``body_circles`` circles along the body that
+      cover its rectangle, each centre in shrunk sub-region rows, so the whole body keeps the
+      margin's buffer from the seen obstacles (docs/planner.md, "Footprint").
     - ``stop_decel_share``: a sequence that ends in a sub-region closed by a seen obstacle must
       end where the truck can brake to rest before that obstacle, braking at this share of
       the smallest |a_x,min| of the envelope (Eq. 9; 3.56 m/s^2 at rest), ramped up at J_max.
@@ -180,6 +186,8 @@ class PlannerSettings:
     step_time_cap: float = 0.45
     max_region_violation: float = 0.25
     stop_decel_share: float = 0.5
+    footprint: Footprint = "point"
+    body_circles: int = 3
     warm_start: bool = True
     guess_tolerance: float = 1.0
     warm_start_duals: bool = True
@@ -204,6 +212,10 @@ class PlannerSettings:
         if self.solver not in SOLVERS:
             raise ValueError(
                 f"PlannerSettings.solver must be 'ipopt' or 'fatrop', got {self.solver!r}"
+            )
+        if self.footprint not in FOOTPRINTS:
+            raise ValueError(
+                f"PlannerSettings.footprint must be 'point' or 'body', got {self.footprint!r}"
             )
         if self.solver == "fatrop" and self.budget == "wall":
             raise ValueError(

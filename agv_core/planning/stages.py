@@ -15,7 +15,8 @@ is block diagonal by stage. ``StagedOCP`` writes the NLP of ``MultiPhaseOCP`` so
   first) included, the controls at its collocation points, the slacks of those nodes];
 - gap rows x_{k+1} - [d_k, X_k(+1)] = 0; then the interval's dynamics defects (Eq. 14), its
   nodes' sub-region rows (Eq. 22; a node shared by phases i and i + 1 is the last node of a
-  stage of phase i and carries both phases' rows there, with its one slack), lift-off (Eq. 23)
+  stage of phase i and carries both phases' rows there, with its one slack), the rear body
+  circles' rows of its nodes (footprint "body"), lift-off (Eq. 23)
   and envelope rows (Eq. 24-25); the terminal rows (Eq. 11-13) in stage N.
 
 Every row and every cost term of ``MultiPhaseOCP`` appears once, evaluated on the copies of
@@ -192,6 +193,8 @@ class StagedOCP:
         )
         nodes = np.arange(1, s.n_nodes)
         node_stages = (nodes - 1) // s.degree
+        if s.n_rear:  # node by node, rear circle by circle (``MultiPhaseOCP._body_rows``)
+            stage[ocp.rows("body")] = np.repeat(node_stages, s.n_rear * s.n_lines)
         stage[ocp.rows("lift_off")] = np.repeat(node_stages, 2)
         for name in ("a_x_max", "a_x_min"):
             stage[ocp.rows(name)] = node_stages

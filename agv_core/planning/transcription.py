@@ -30,12 +30,15 @@ Vector = ca.SX | ca.MX | np.ndarray
 
 @dataclass(frozen=True)
 class OCPShape:
-    """What a solver is built for: phases, hp mesh per phase, padded lines per sub-region."""
+    """What a solver is built for: phases, hp mesh per phase, padded lines per sub-region, and
+    the footprint: ``circles`` the body circles' offsets ahead of the front axle point (front
+    first, ``agv_core.planning.footprint``), empty for the paper's point."""
 
     n_phases: int
     intervals: int
     degree: int
     n_lines: int
+    circles: tuple[float, ...] = ()
 
     @property
     def n_col(self) -> int:
@@ -46,6 +49,16 @@ class OCPShape:
     def n_nodes(self) -> int:
         """State points of the whole horizon, the initial one included."""
         return self.n_phases * self.n_col + 1
+
+    @property
+    def n_rear(self) -> int:
+        """Body circles behind the front one (0 for the point)."""
+        return max(len(self.circles) - 1, 0)
+
+    @property
+    def n_body(self) -> int:
+        """Sets of rear-circle rows: one per rear circle at every node but node 0."""
+        return self.n_rear * (self.n_nodes - 1)
 
     @property
     def n_variables(self) -> int:
@@ -82,39 +95,47 @@ def _blocks(sizes: Mapping[str, int]) -> dict[str, slice]:
 
 
 # ----- parameters -----
-# Entry of the parameter vector p, in order, and its length for (n_phases, n_lines).
-# regions: per phase, per padded line, the row [A, B, C] of A x + B y <= C (Eq. 22).
-PARAMETER_TABLE: tuple[tuple[str, Callable[[int, int], int]], ...] = (
-    ("xi0", lambda n_phases, n_lines: N_STATE),  # initial state, Eq. (3)
-    ("goal", lambda n_phases, n_lines: 2),  # target position (start-translated frame)
-    ("phi_g", lambda n_phases, n_lines: 1),  # approach direction of the goal
-    ("regions", lambda n_phases, n_lines: n_phases * n_lines * 3),
-    ("weights", lambda n_phases, n_lines: len(WEIGHT_NAMES)),  # in WEIGHT_NAMES order
-    ("U_threshold", lambda n_phases, n_lines: 1),  # Eq. (11)
-    ("R_lidar", lambda n_phases, n_lines: 1),  # Eq. (12)
-    ("stop_lines", lambda n_phases, n_lines: n_lines),  # lines kept by the stopping distance
-    ("stop_decel", lambda n_phases, n_lines: 1),  # braking deceleration of that distance
+# Entry of the parameter vector p, in order, and its length for (n_phases, n_lines, n_body).
+# regions: per phase, per padded line, the row [A, B, C] of A x + B y <= C (Eq. 22);
+# body_rows: per node but node 0, per rear body circle, per padded line, the same.
+PARAMETER_TABLE: tuple[tuple[str, Callable[[int, int, int], int]], ...] = (
+    ("xi0", lambda n_phases, n_lines, n_body: N_STATE),  # initial state, Eq. (3)
+    ("goal", lambda n_phases, n_lines, n_body: 2),  # target position (start-translated frame)
+    ("phi_g", lambda n_phases, n_lines, n_body: 1),  # approach direction of the goal
+    ("regions", lambda n_phases, n_lines, n_body: n_phases * n_lines * 3),
+    ("weights", lambda n_phases, n_lines, n_body: len(WEIGHT_NAMES)),  # WEIGHT_NAMES order
+    ("U_threshold", lambda n_phases, n_lines, n_body: 1),  # Eq. (11)
+    ("R_lidar", lambda n_phases, n_lines, n_body: 1),  # Eq. (12)
+    ("stop_lines", lambda n_phases, n_lines, n_body: n_lines),  # kept by the stopping distance
+    ("stop_decel", lambda n_phases, n_lines, n_body: 1),  # braking deceleration of that distance
+    ("body_rows", lambda n_phases, n_lines, n_body: n_body * n_lines * 3),
 )
 SCALAR_PARAMETERS = ("phi_g", "U_threshold", "R_lidar", "stop_decel")
 
 
 @dataclass(frozen=True)
 class ParameterLayout:
-    """The parameter vector of one (phase count, padded line count), by ``PARAMETER_TABLE``."""
+    """The parameter vector of one (phase count, padded line count, sets of rear-circle rows),
+    by ``PARAMETER_TABLE``."""
 
     n_phases: int
     n_lines: int
+    n_body: int = 0
+
+    def _size(self, size: Callable[[int, int, int], int]) -> int:
+        return size(self.n_phases, self.n_lines, self.n_body)
 
     @property
     def slices(self) -> dict[str, slice]:
-        return _blocks({name: size(self.n_phases, self.n_lines) for name, size in PARAMETER_TABLE})
+        return _blocks({name: self._size(size) for name, size in PARAMETER_TABLE})
 
     @property
     def n_p(self) -> int:
-        return sum(size(self.n_phases, self.n_lines) for _, size in PARAMETER_TABLE)
+        return sum(self._size(size) for _, size in PARAMETER_TABLE)
 
     def pack(self, values: Mapping[str, ArrayLike]) -> np.ndarray:
-        """p from a value per table entry (``regions`` shaped (n_phases, n_lines, 3))."""
+        """p from a value per table entry (``regions`` shaped (n_phases, n_lines, 3),
+        ``body_rows`` (n_body, n_lines, 3) or any shape of that many values)."""
         slices = self.slices
         p = np.empty(self.n_p)
         for name, where in slices.items():
@@ -129,7 +150,8 @@ class ParameterLayout:
 
     def split(self, p: Vector) -> dict[str, Vector]:
         """The entries of a (symbolic) p by name: scalars as scalars, ``regions`` as a list of
-        (n_lines, 3) matrices [A, B, C] per phase, ``weights`` as a dict by weight name."""
+        (n_lines, 3) matrices [A, B, C] per phase, ``body_rows`` as such a list per set (node by
+        node, rear circle by circle), ``weights`` as a dict by weight name."""
         out: dict[str, Vector] = {}
         for name, where in self.slices.items():
             out[name] = p[where.start] if name in SCALAR_PARAMETERS else p[where]
@@ -137,6 +159,11 @@ class ParameterLayout:
         out["regions"] = [
             ca.reshape(p[k + i * size : k + (i + 1) * size], 3, self.n_lines).T
             for i in range(self.n_phases)
+        ]
+        k = self.slices["body_rows"].start
+        out["body_rows"] = [
+            ca.reshape(p[k + i * size : k + (i + 1) * size], 3, self.n_lines).T
+            for i in range(self.n_body)
         ]
         out["weights"] = dict(zip(WEIGHT_NAMES, ca.vertsplit(out["weights"]), strict=True))
         return out

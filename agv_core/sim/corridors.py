@@ -16,8 +16,9 @@ Kinds (``CorridorSpec.kind``), all starting along +x from (0, 0) on the centreli
 - ``corner``: ``lead`` metres straight, a left turn of 90 deg on a centreline arc of
   ``radius``, then straight to ``length`` metres in all.
 
-``footprint`` says what the free width is measured for: ``"point"``, the planner's point with
-its margin (the only one so far). A body footprint will add its own choice here.
+``footprint`` is the planner's footprint the scenario asks for (its ``[planner] footprint``):
+``"point"``, the paper's front axle point with its margin (the scenario leaves the planner's
+default), or ``"body"``, circles that cover the truck's body (``agv_core.planning.footprint``).
 
 Everything comes from the spec's numbers alone: the same spec gives the same scenario.
 """
@@ -34,11 +35,11 @@ import shapely
 from shapely.geometry import LineString, Polygon
 from shapely.ops import substring
 
+from agv_core.planning.footprint import FOOTPRINTS
 from agv_core.sim.scenario import Goal, Obstacle, Scenario, Start, dumps, parse
 
 Kind = Literal["straight", "s_bend", "corner"]
 KINDS: tuple[Kind, ...] = ("straight", "s_bend", "corner")
-FOOTPRINTS = ("point",)
 ARC_STEP_DEG = 3.0  # the arcs are polylines with a vertex at least every 3 deg
 DECIMALS = 4  # coordinates in 0.1 mm
 
@@ -59,7 +60,7 @@ class CorridorSpec:
     - ``wall``, ``tile``: the strips' width and longest piece (as the CommonRoad importer);
     - ``goal_tolerance``: the goal's reach radius (None: half the free width);
     - ``max_time``: the run's time limit (None: 3 x length / start_speed + 10 s);
-    - ``footprint``: what the free width is for, ``"point"`` (module docstring).
+    - ``footprint``: the planner's footprint, ``"point"`` or ``"body"`` (module docstring).
     """
 
     kind: Kind = "straight"
@@ -110,7 +111,8 @@ class CorridorSpec:
 
     @property
     def name(self) -> str:
-        return f"corridor_{self.kind}_w{self.free_width:g}_v{self.start_speed:g}"
+        body = "_body" if self.footprint == "body" else ""
+        return f"corridor_{self.kind}_w{self.free_width:g}_v{self.start_speed:g}{body}"
 
 
 def _arc(start: np.ndarray, heading: float, radius: float, turn: float) -> np.ndarray:
@@ -190,6 +192,7 @@ def make_corridor(spec: CorridorSpec) -> Scenario:
         ),
         obstacles=obstacles,
         max_time=max_time,
+        planner=(("footprint", "body"),) if spec.footprint == "body" else (),
     )
     return parse(dumps(scenario), spec.name, spec.name)
 

@@ -21,6 +21,7 @@ from shapely.geometry import Polygon
 
 from agv_core.codegen import CODEGEN_MODES
 from agv_core.planning.budget import BUDGETS
+from agv_core.planning.footprint import FOOTPRINTS
 from agv_core.planning.plan import Goal
 from agv_core.planning.settings import SOLVERS, PlannerSettings, Weights
 from agv_core.regions.settings import RegionSettings
@@ -288,6 +289,9 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
         elif key == "solver":
             if value not in SOLVERS:
                 raise reader.fail(key, f"must be 'ipopt' or 'fatrop', got {value!r}")
+        elif key == "footprint":
+            if value not in FOOTPRINTS:
+                raise reader.fail(key, f"must be 'point' or 'body', got {value!r}")
         elif key in ("warm_start", "warm_start_duals"):
             if not isinstance(value, bool):
                 raise reader.fail(key, f"must be true or false, got {value!r}")

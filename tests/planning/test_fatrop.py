@@ -113,9 +113,11 @@ def test_the_planner_executes_a_fatrop_plan_like_an_ipopt_one(cache):
         assert float(b) == pytest.approx(float(a), abs=0.02 * max(1.0, abs(float(a))))
 
 
-def test_the_staged_nlp_is_the_original_nlp_reordered():
-    """At a point whose copies agree, the staged NLP's cost and rows are the original's."""
-    shape = OCPShape(n_phases=2, intervals=2, degree=4, n_lines=8)
+@pytest.mark.parametrize("circles", [(), (0.13, -1.4, -2.93)], ids=["point", "body"])
+def test_the_staged_nlp_is_the_original_nlp_reordered(circles):
+    """At a point whose copies agree, the staged NLP's cost and rows are the original's, the
+    body footprint's rear-circle rows included."""
+    shape = OCPShape(n_phases=2, intervals=2, degree=4, n_lines=8, circles=circles)
     ocp = MultiPhaseOCP(shape, VehicleParams())
     staged = StagedOCP(ocp)
     N = shape.n_phases * shape.intervals

@@ -7,6 +7,7 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Point
 
+from agv_core.planning.footprint import FOOTPRINTS
 from agv_core.sim.corridors import KINDS, CorridorSpec, centreline, make_corridor, walls
 from agv_core.sim.scenario import dumps
 from agv_core.sim.world import footprint
@@ -86,9 +87,17 @@ def test_the_same_spec_gives_the_same_file_and_another_width_another():
     assert dumps(make_corridor(a)) != dumps(make_corridor(CorridorSpec(kind="s_bend")))
 
 
+def test_a_body_spec_asks_the_planner_for_the_body_footprint():
+    point, body = (make_corridor(CorridorSpec(kind="corner", footprint=f)) for f in FOOTPRINTS)
+    assert point.planner_settings().footprint == "point"
+    assert body.planner_settings().footprint == "body"
+    assert body.name == point.name + "_body"
+    assert body.obstacles == point.obstacles and body.start == point.start
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("kind", "zigzag"), ("footprint", "body"), ("free_width", 0.0), ("radius", 2.0),
+    [("kind", "zigzag"), ("footprint", "circle"), ("free_width", 0.0), ("radius", 2.0),
      ("length", 30.0), ("shift", 70.0), ("start_gap", -1.0), ("free_width", math.nan)],
 )  # fmt: skip
 def test_bad_specs_are_refused_by_name(field, value):
