@@ -303,7 +303,7 @@ def pose(
     guess = cold_guess(ocp, step.xi0, rows, step.goal, s) if cold else _guess(ocp, step, rows)
     nodes, body = guess.nodes, None
     if circles is not None:
-        body = body_rows(rows, nodes.X, shape.n_col, circles, float(step.xi0[IPSI]))
+        body = body_rows(rows, nodes.X, shape.n_col, circles)
         nodes = _body_slack(nodes, rows, body, circles, shape.n_col)
     warm = s.warm_start_duals and guess.kind == "shifted" and _continues_executed(step, guess)
     key = solver_key(s, shape, warm, solvers.symbolic)

@@ -31,6 +31,11 @@ import numpy as np
 
 from agv_core.vehicle.params import VehicleParams
 
+# [m]: the processor starts its sweep up to 0.5 m inside the safe area from a truck on its
+# edge, so the first sub-region may miss the start by that much (regions/origin.py).
+START_HOLD = 0.5
+LET_OFF = 10.0  # [m per m] behind the start line: more than any sub-region row's slope
+LINE_SMOOTHING = 0.02  # [m]: the let-off 1 m ahead of the line is 10 x 0.02^2 / 4 = 1 mm
 Footprint = Literal["point", "body"]
 FOOTPRINTS: tuple[Footprint, ...] = ("point", "body")
 
@@ -71,20 +76,39 @@ def _distance_out(rows: np.ndarray, point: np.ndarray) -> np.ndarray:
     return np.max(rows[..., 0] * point[0] + rows[..., 1] * point[1] - rows[..., 2], axis=-1)
 
 
-def body_rows(
-    regions: np.ndarray, X: np.ndarray, n_col: int, circles: Circles, start_heading: float
-) -> np.ndarray:
+def behind_start(q):
+    """How far [m] the rows of a rear circle whose centre lies ``q`` metres ahead of the
+    start line are let off: ``LET_OFF`` times a smooth max(0, -q) (within ``LINE_SMOOTHING``
+    of the line). Behind the line lies what the LIDAR at the front does not see, where the
+    body stands at the start; there no sub-region binds it. Works on numbers and CasADi
+    expressions alike."""
+    return 0.5 * LET_OFF * ((q * q + LINE_SMOOTHING**2) ** 0.5 - q)
+
+
+def holding_start(rows: np.ndarray) -> np.ndarray:
+    """The first sub-region's rows (local frame: the start's front axle point at the origin),
+    each moved out to hold the start point if it does not, by at most ``START_HOLD``."""
+    out = np.array(rows, float)
+    out[:, 2] += np.clip(-out[:, 2], 0.0, START_HOLD)
+    return out
+
+
+def body_rows(regions: np.ndarray, X: np.ndarray, n_col: int, circles: Circles) -> np.ndarray:
     """The rows that bind each rear circle (all but the first) at each node but node 0:
     (n_nodes - 1, n_circles - 1, n_lines, 3), chosen from the guess's states ``X``.
 
     ``regions`` are the phases' rows (local frame, the start at the origin). A rear circle at
     a node of phase i is bound by the rows of the phase 0..i that its guessed centre
     leaves least (the latest of equal ones): near a switch the rear is still in the sub-region
-    the front has left. A centre behind the start line (the line through the start's front
-    axle point square to its heading, which the sensor at the front does not see past) gets
-    padding rows: the space the body covers at the start, no sub-region's.
+    the front has left. The first sub-region's rows are moved out to hold the start point
+    (``holding_start``): the rear circles pass where the front axle was, and the first
+    sub-region's apex may lie up to 0.5 m beside it. A centre behind the start line (the
+    line through the start's front axle point square to its heading, which the sensor at the
+    front does not see past) is let off in the OCP (``behind_start``), whatever rows it has.
     """
     n_phases, n_lines = regions.shape[:2]
+    regions = np.array(regions, float)
+    regions[0] = holding_start(regions[0])
     rear = circles.offsets[1:]
     n_free = X.shape[1] - 1
     out = np.zeros((n_free, len(rear), n_lines, 3))
@@ -93,13 +117,10 @@ def body_rows(
         return out
 
     c = centres(X[0, 1:], X[1, 1:], X[2, 1:], rear)  # (n_rear, n_free, 2)
-    ahead = np.array([math.cos(start_heading), math.sin(start_heading)])
     for node in range(1, n_free + 1):
         phase = min((node - 1) // n_col, n_phases - 1)
         for j in range(len(rear)):
             point = c[j, node - 1]
-            if point @ ahead < 0.0:
-                continue
             out_by_phase = _distance_out(regions[: phase + 1], point)
             best = phase - int(np.argmin(out_by_phase[::-1]))
             out[node - 1, j] = regions[best]
@@ -107,18 +128,21 @@ def body_rows(
 
 
 def body_violation(rows: np.ndarray, X: np.ndarray, offsets: tuple[float, ...]) -> np.ndarray:
-    """Largest violation [m] (>= 0) of the rear circles' rows (``body_rows``) at every node
-    but node 0."""
+    """Largest violation [m] (>= 0) of the rear circles' rows (``body_rows``, let off behind
+    the start line as in the OCP) at every node but node 0; ``X[:, 0]`` is the start."""
     rear = offsets[1:]
     if not rear:
         return np.zeros(X.shape[1] - 1)
     c = centres(X[0, 1:], X[1, 1:], X[2, 1:], rear)  # (n_rear, n_free, 2)
     cx, cy = np.moveaxis(c, 0, 1)[..., 0], np.moveaxis(c, 0, 1)[..., 1]  # (n_free, n_rear)
+    q = (cx - X[0, 0]) * math.cos(X[2, 0]) + (cy - X[1, 0]) * math.sin(X[2, 0])
     d = rows[..., 0] * cx[..., None] + rows[..., 1] * cy[..., None] - rows[..., 2]
+    d = d - behind_start(q)[..., None]
     return np.maximum(d.max(axis=(1, 2)), 0.0)
 
 
 __all__ = [
-    "FOOTPRINTS", "Circles", "Footprint", "body_circles", "body_rows", "body_violation",
+    "FOOTPRINTS", "Circles", "Footprint", "behind_start", "body_circles", "body_rows",
+    "body_violation",
     "centres",
 ]  # fmt: skip

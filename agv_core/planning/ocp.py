@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from agv_core.planning.collocation import HPMesh
+from agv_core.planning.footprint import behind_start
 from agv_core.planning.settings import WEIGHT_NAMES, Weights
 from agv_core.planning.transcription import (
     DecisionLayout,
@@ -245,15 +246,18 @@ class MultiPhaseOCP:
     def _body_rows(self, X: ca.SX, slack: ca.SX, P: _Symbols) -> ca.SX:
         """A c_x + B c_y - C - slack <= 0 for every rear body circle's centre c at every node
         but node 0, each with the rows ``body_rows`` chosen for it (Eq. 22 for a circle,
-        ``footprint``); node by node, circle by circle, sharing the node's slack."""
+        ``footprint``); node by node, circle by circle, sharing the node's slack. A centre q
+        metres behind the start line is let off by ``footprint.behind_start(q)``."""
         s = self.shape
         rear = [self._centres(X, d) for d in s.circles[1:]]
+        ahead = ca.vertcat(ca.cos(X[IPSI, 0]), ca.sin(X[IPSI, 0]))
         rows = []
         for node in range(1, s.n_nodes):
             for j, (x, y) in enumerate(rear):
                 abc = P.body_rows[(node - 1) * s.n_rear + j]
+                q = (x[node] - X[IX, 0]) * ahead[0] + (y[node] - X[IY, 0]) * ahead[1]
                 rows.append(abc[:, 0] * x[node] + abc[:, 1] * y[node] - abc[:, 2]
-                            - slack[node - 1])  # fmt: skip
+                            - slack[node - 1] - behind_start(q))  # fmt: skip
         return ca.vertcat(*rows)
 
     def _path_rows(self, X: ca.SX) -> None:

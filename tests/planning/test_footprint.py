@@ -65,7 +65,7 @@ def _rows_at(shape: OCPShape, regions: list[ConvexRegion], pose: tuple[float, fl
     body = None
     if shape.circles:
         circles = body_circles(P, len(shape.circles))
-        body = body_rows(rows, X, shape.n_col, circles, NORTH)
+        body = body_rows(rows, X, shape.n_col, circles)
     params = OCPParameters(xi0, np.array([0.0, 100.0]), NORTH, rows, BODY.weights, 20.0, 100.0,
                            body_rows=body)  # fmt: skip
     g = ca.Function("g", [ocp.nlp["x"], ocp.nlp["p"]], [ocp.nlp["g"]])
@@ -86,7 +86,13 @@ def test_a_pose_with_its_rear_out_of_the_strip_is_refused_by_the_body_only():
     offsets = body_circles(P, 3).offsets
     body = _rows_at(OCPShape(1, 1, 3, 4, offsets), [strip], pose)
     assert np.max(body["region"]) == pytest.approx(0.9 + 0.13333 - 1.0, abs=1e-5)
-    assert np.max(body["body"]) == pytest.approx(2.93333 - 0.9 - 1.0, abs=1e-5)  # refused
+    # refused; 30 m ahead of the start line the let-off is 5 (sqrt(30^2 + 0.02^2) - 30) = 3e-5
+    assert np.max(body["body"]) == pytest.approx(2.93333 - 0.9 - 1.0, abs=1e-4)
+    # Behind the start line (y = 0) the rows are let off: turned 0.5 rad left at (0, 1), the
+    # rear centre (2.9333 sin 0.5, 1 - 2.9333 cos 0.5) = (1.406, -1.574) is 0.406 m outside
+    # the strip but 1.574 m behind the line, where the body stood at the start.
+    turned = _rows_at(OCPShape(1, 1, 3, 4, offsets), [strip], (0.0, 1.0, NORTH + 0.5))
+    assert np.max(turned["body"]) < 0.0
     # The same pose heading north keeps every circle in the strip.
     north = _rows_at(OCPShape(1, 1, 3, 4, offsets), [strip], (0.9, 30.0, NORTH))
     assert np.max(north["region"]) <= 0.0 and np.max(north["body"]) <= 0.0

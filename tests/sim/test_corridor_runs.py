@@ -11,8 +11,10 @@ from agv_core.sim.scenario import Goal, Obstacle, Scenario, Start, dumps, parse
 from agv_core.vehicle.params import VehicleParams
 
 
-def _run(kind: str, width: float, speed: float, gap: float = 1.75) -> dict:
-    spec = CorridorSpec(kind=kind, free_width=width, start_speed=speed, start_gap=gap)
+def _run(kind: str, width: float, speed: float, gap: float = 1.75, footprint="point") -> dict:
+    spec = CorridorSpec(
+        kind=kind, free_width=width, start_speed=speed, start_gap=gap, footprint=footprint
+    )
     return Simulation(make_corridor(spec), "variable").run()
 
 
@@ -24,6 +26,15 @@ def _run(kind: str, width: float, speed: float, gap: float = 1.75) -> dict:
 )  # fmt: skip
 def test_variable_speed_drives_the_corridor_to_its_end(kind, width, speed, gap):
     s = _run(kind, width, speed, gap)
+    assert s["outcome"] == "reached"
+    assert s["min_clearance_m"] > 0.0
+    assert s["min_rear_fz_n"] > VehicleParams().F_z_threshold
+
+
+def test_the_body_footprint_drives_a_narrow_straight_corridor_to_its_end():
+    """With the body's circles kept in the sub-regions (docs/planner.md, "Footprint") the
+    5.5 m corridor, a band of 2 m for the front axle, is still driven from its edge."""
+    s = _run("straight", 5.5, 10.0, footprint="body")
     assert s["outcome"] == "reached"
     assert s["min_clearance_m"] > 0.0
     assert s["min_rear_fz_n"] > VehicleParams().F_z_threshold
