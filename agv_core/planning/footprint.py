@@ -18,7 +18,10 @@ not obstacle lines, and shrunk they leave nothing of the slivers a narrow band i
 ``margin_buffer`` by the excess, which erodes the obstacle lines only.
 
 Which sub-region binds which rear circle at which node is chosen from the solve's initial guess
-(``body_rows``); any choice keeps the clearance above, only its feasibility depends on it.
+(``body_rows``); any choice keeps the clearance above, only its feasibility depends on it. Two
+exceptions near the start: behind the start line no sub-region binds a rear circle
+(``behind_start``), and the first sub-region's rows that the start point lies outside of are
+moved out to hold it, by at most 0.5 m (``holding_start``), for the rear circles.
 """
 
 from __future__ import annotations
@@ -115,7 +118,6 @@ def body_rows(regions: np.ndarray, X: np.ndarray, n_col: int, circles: Circles) 
     out[..., 2] = 1.0
     if not rear:
         return out
-
     c = centres(X[0, 1:], X[1, 1:], X[2, 1:], rear)  # (n_rear, n_free, 2)
     for node in range(1, n_free + 1):
         phase = min((node - 1) // n_col, n_phases - 1)
