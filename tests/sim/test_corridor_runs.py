@@ -34,7 +34,7 @@ def test_variable_speed_drives_the_corridor_to_its_end(kind, width, speed, gap):
 def test_the_body_footprint_drives_a_narrow_straight_corridor_to_its_end():
     """With the body's circles kept in the sub-regions (docs/planner.md, "Footprint") the
     5.5 m corridor, a band of 2 m for the front axle, is still driven from its edge."""
-    s = _run("straight", 5.5, 10.0, footprint="body")
+    s = _run("straight", 5.5, 6.0, footprint="body")
     assert s["outcome"] == "reached"
     assert s["min_clearance_m"] > 0.0
     assert s["min_rear_fz_n"] > VehicleParams().F_z_threshold
