@@ -103,7 +103,7 @@ class FieldSpec:
     moving_share: float = 0.0
     moving_speed_min: float = 2.0
     moving_speed_max: float = 8.0
-    planner_overrides: tuple[tuple[str, float | int | bool], ...] = ()
+    planner_overrides: tuple[tuple[str, float | int | bool | str], ...] = ()
 
     def __post_init__(self) -> None:
         _check_spec(self)
@@ -326,7 +326,7 @@ def _set_moving(obstacles: tuple[Obstacle, ...], spec: FieldSpec, attempt: int):
     return tuple(moved)
 
 
-def _planner(spec: FieldSpec) -> tuple[tuple[str, float | int | bool], ...]:
+def _planner(spec: FieldSpec) -> tuple[tuple[str, float | int | bool | str], ...]:
     settings = {"U_threshold": float(spec.start_speed + spec.u_threshold_margin)}
     settings.update(dict(spec.planner_overrides))
     return tuple(sorted(settings.items()))

@@ -181,8 +181,8 @@ def parse_modes(text: str) -> tuple[str, ...]:
     return modes
 
 
-def parse_overrides(items: list[str]) -> tuple[tuple[str, float | bool], ...]:
-    """``KEY=VALUE`` items as planner overrides: true/false, or a number."""
+def parse_overrides(items: list[str]) -> tuple[tuple[str, float | bool | str], ...]:
+    """``KEY=VALUE`` items as planner overrides: true/false, a number, or else a name."""
     out = {}
     for item in items:
         key, equals, text = item.partition("=")
@@ -195,7 +195,7 @@ def parse_overrides(items: list[str]) -> tuple[tuple[str, float | bool], ...]:
         try:
             out[key.strip()] = float(text)
         except ValueError:
-            raise ArgumentError(f"--planner: {key.strip()}: not a number: {text!r}") from None
+            out[key.strip()] = text  # a name (footprint=body); the scenario's checks judge it
     return tuple(sorted(out.items()))
 
 

@@ -31,6 +31,8 @@ def free_port() -> int:
         (("--length", "-100"), ("--length",)),
         (("--planner", "w_tt=1"), ("--planner", "w_tt")),
         (("--planner", "w_t"), ("--planner", "KEY=VALUE")),
+        (("--planner", "w_t=abc"), ("--planner", "w_t")),
+        (("--planner", "footprint=wheel"), ("--planner", "footprint", "wheel")),
         (("--budget", "cpu"), ("--budget", "cpu")),
         (("--preset", "sparse"), ("--preset", "sparse")),
         (("--lidar-dropout", "1.5"), ("--lidar-dropout", "1.5")),
@@ -94,6 +96,8 @@ def test_a_preset_sets_the_generator_and_speeds_and_options_given_replace_them()
     assert (noisy.lidar_noise_std, noisy.lidar_dropout) == (0.3, 0.2)
     moving = generator_spec(parsed("--preset", "moving"))
     assert moving.moving_share == 0.5 and moving.lidar_noise_std == 0.0
+    body = generator_spec(parsed("--planner", "footprint=body"))
+    assert dict(body.planner_overrides) == {"footprint": "body"}
     plain = generator_spec(parsed())
     assert (plain.density, plain.lidar_noise_std) == (2.0, 0.0)  # FieldSpec's defaults
 
