@@ -19,6 +19,7 @@ from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import N_STATE
 from tests.planning.conftest import NORTH, TEST_SETTINGS, corridor_north, l_shape
+from tests.planning.scenario_text import with_planner
 
 # Both solvers stop once their KKT error is below tol = 1e-4 (the planner's option). Near a
 # regular optimum the cost of such a point differs from the optimal one by the order of that
@@ -218,24 +219,8 @@ def test_the_solver_setting_is_validated():
         PlannerSettings(solver="fatrop", budget="wall")
 
 
-SCENARIO = """
-name = "solver"
-[start]
-x = 0.0
-y = 0.0
-heading_deg = 90.0
-speed = 10.0
-[goal]
-x = 0.0
-y = 200.0
-approach_deg = 90.0
-[planner]
-solver = {solver}
-"""
-
-
 def test_a_scenario_file_selects_the_solver_and_refuses_an_unknown_one():
-    scenario = parse(SCENARIO.format(solver='"fatrop"'))
+    scenario = parse(with_planner("solver", '"fatrop"'))
     assert scenario.planner_settings().solver == "fatrop"
     with pytest.raises(ScenarioError, match=r"planner.*solver.*'ipopt' or 'fatrop'.*'snopt'"):
-        parse(SCENARIO.format(solver='"snopt"'))
+        parse(with_planner("solver", '"snopt"'))

@@ -19,6 +19,7 @@ from agv_core.sim.world import footprint
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import N_CONTROL, N_STATE
 from tests.planning.conftest import NORTH, TEST_SETTINGS
+from tests.planning.scenario_text import with_planner
 
 P = VehicleParams()  # 4.6 m long, 2.2 m wide, 0.9 m of it ahead of the front axle
 BODY = replace(TEST_SETTINGS, footprint="body")
@@ -178,23 +179,7 @@ def test_the_footprint_setting_is_validated_by_name():
         PlannerSettings(body_circles=0)
 
 
-SCENARIO = """
-name = "footprint"
-[start]
-x = 0.0
-y = 0.0
-heading_deg = 90.0
-speed = 10.0
-[goal]
-x = 0.0
-y = 200.0
-approach_deg = 90.0
-[planner]
-footprint = {footprint}
-"""
-
-
 def test_a_scenario_file_selects_the_footprint_and_refuses_an_unknown_one():
-    assert parse(SCENARIO.format(footprint='"body"')).planner_settings().footprint == "body"
+    assert parse(with_planner("footprint", '"body"')).planner_settings().footprint == "body"
     with pytest.raises(ScenarioError, match=r"planner.*footprint.*'point' or 'body'.*'disc'"):
-        parse(SCENARIO.format(footprint='"disc"'))
+        parse(with_planner("footprint", '"disc"'))
