@@ -23,6 +23,7 @@ from app.server import PlannerApp
 from tests.browser.test_web_planner import (
     GIZMO_LINES,
     GIZMO_SHOWN,
+    ON_SCREEN,
     PROJECT,
     SLIDER_NEAR_LABEL,
     wait_for,
@@ -142,15 +143,6 @@ CAMERA = """() => {
   const p = t.clone().project(m.camera);
   return {height: c.y, distance: c.distanceTo(t), ndc: [p.x, p.y]};
 }"""  # three.js is Y-up
-ON_SCREEN = """(names) => {
-  const m = window.__viserMutable;
-  return names.every(n => {
-    const o = m.nodeRefFromName[n];
-    o.updateMatrixWorld(true);
-    const p = o.getWorldPosition(o.position.clone()).project(m.camera);
-    return Math.abs(p.x) < 1 && Math.abs(p.y) < 1;
-  });
-}"""
 
 
 def step_and_wait(app, page, cycles: int = 1) -> None:

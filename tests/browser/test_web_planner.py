@@ -51,6 +51,15 @@ PROJECT = """([name, dx, dy]) => {
   const r = m.canvas.getBoundingClientRect();
   return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
 }"""
+ON_SCREEN = """(names) => {
+  const m = window.__viserMutable;
+  return names.every(n => {
+    const o = m.nodeRefFromName[n];
+    o.updateMatrixWorld(true);
+    const p = o.getWorldPosition(o.position.clone()).project(m.camera);
+    return Math.abs(p.x) < 1 && Math.abs(p.y) < 1;
+  });
+}"""
 GIZMO_LINES = """(name) => {
   const o = window.__viserMutable.nodeRefFromName[name];
   let n = 0;
@@ -149,7 +158,10 @@ def test_an_obstacle_dragged_with_the_mouse_moves_in_the_world(session):
     before = app.runner.sim.world.obstacles[0].centroid
     app.panel.edit.value = "move"  # gizmos only in the Edit field mode
     page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
-    next_frames(page)
+    page.set_viewport_size({"width": 1400, "height": 600})  # the field left of the panel
+    page.get_by_role("button", name="Top view").click()  # as a user edits a field
+    page.wait_for_function(ON_SCREEN, arg=["/obstacles/o0"], timeout=60000)
+    next_frames(page, 3)
     x, y = page.evaluate(PROJECT, ["/obstacles/o0", 7.0, 0.0])  # on the x arrow (scale 10)
     page.mouse.move(x, y)
     next_frames(page)
@@ -165,6 +177,8 @@ def test_an_obstacle_dragged_with_the_mouse_moves_in_the_world(session):
     )
     after = app.runner.sim.world.obstacles[0].centroid
     assert abs(after.y - before.y) < 0.5 * (after.x - before.x)
+    page.get_by_role("button", name="Chase").click()
+    page.set_viewport_size({"width": 800, "height": 500})
 
 
 def test_a_screenshot_is_not_blank(session):
