@@ -18,6 +18,11 @@ ARGS = (
 CONNECTED = "() => !document.body.innerText.includes('Connecting')"
 
 
+# Software WebGL on a busy 2-core machine can take tens of seconds to mount a panel folder:
+# every click and wait of a page gets this long, not Playwright's 30 s.
+ACTION_TIMEOUT_MS = 90_000
+
+
 def launch(playwright):
     """A headless Chromium browser."""
     return playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=list(ARGS))
@@ -26,6 +31,7 @@ def launch(playwright):
 def open_planner(browser, port: int, width: int = 800, height: int = 500, on_page=None):
     """A page on the planner at ``port``, returned once the viser client has connected."""
     page = browser.new_page(viewport={"width": width, "height": height})
+    page.set_default_timeout(ACTION_TIMEOUT_MS)
     if on_page is not None:
         on_page(page)
     page.goto(f"http://127.0.0.1:{port}")
