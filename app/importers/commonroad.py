@@ -6,7 +6,9 @@ converted, never at start-up. What maps to what:
 - the road: the union of all lanelet polygons; thin strips along its outline, outside it, are
   obstacles (cut into tiles, so that every piece is a simple polygon within the file's limits);
 - static obstacles: their shapes at their initial state; dynamic obstacles: their shapes at their
-  initial state, frozen there (obstacles cannot move yet); environment obstacles: their shapes;
+  initial state, moving at their initial velocity (the speed along the orientation, constant;
+  their trajectories are dropped), or standing there with ``frozen``; environment obstacles:
+  their shapes;
 - the start: the planning problem's initial state, CommonRoad's reference point (the centre of
   the vehicle) taken as the centre of the truck's body, so that the planning point (the front
   axle centre) lies ``BODY_CENTRE_TO_FRONT_AXLE`` ahead of it;
@@ -28,7 +30,7 @@ import stat
 import tempfile
 import textwrap
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
@@ -80,24 +82,29 @@ class Converted:
 # Entry points
 
 
-def convert_file(path: Path, out: Path, problem: int | None = None) -> Converted:
+def convert_file(
+    path: Path, out: Path, problem: int | None = None, frozen: bool = False
+) -> Converted:
     """Convert ``path`` (CommonRoad XML) and write the scenario file ``out`` atomically."""
-    converted = convert(path, problem, source=str(out))
+    converted = convert(path, problem, source=str(out), frozen=frozen)
     _write_atomically(out, converted.text)
     return converted
 
 
-def convert(path: Path, problem: int | None = None, source: str = "<converted>") -> Converted:
-    """Read ``path`` and convert its planning problem ``problem`` (default: the lowest id)."""
+def convert(
+    path: Path, problem: int | None = None, source: str = "<converted>", frozen: bool = False
+) -> Converted:
+    """Read ``path`` and convert its planning problem ``problem`` (default: the lowest id);
+    ``frozen``: dynamic obstacles stand at their initial occupancy instead of moving."""
     path = Path(path)
     _require_commonroad()
-    cr_scenario, problems = _read(path)
+    cr_scenario, problems, unknown_motion = _read(path)
     planning_problem = _problem(problems, problem, path)
     pid = planning_problem.planning_problem_id
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            return _convert(path, cr_scenario, planning_problem, source)
+            return _convert(path, cr_scenario, planning_problem, source, frozen, unknown_motion)
         except ConversionError as exc:
             raise ConversionError(f"{path}: planning problem {pid}: {exc}") from None
 
@@ -114,6 +121,8 @@ def _require_commonroad() -> None:
 
 
 def _read(path: Path):
+    """The scenario, its planning problems and the ids of the dynamic obstacles whose initial
+    state in the file has no velocity or no orientation (the reader fills in 0 for either)."""
     try:
         info = path.stat()
     except FileNotFoundError:
@@ -149,7 +158,7 @@ def _read(path: Path):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return CommonRoadFileReader(str(path)).open()
+            cr_scenario, problems = CommonRoadFileReader(str(path)).open()
     except Exception as exc:  # the reader asserts, raises bare Exceptions, KeyErrors ...
         raise ConversionError(
             f"{path}: not a CommonRoad scenario commonroad-io can read "
@@ -157,6 +166,19 @@ def _read(path: Path):
         ) from None
     finally:
         logger.setLevel(level)
+    return cr_scenario, problems, _without_motion(root)
+
+
+def _without_motion(root: ElementTree.Element) -> frozenset[int]:
+    """Ids of the ``<dynamicObstacle>`` elements whose ``<initialState>`` lacks a
+    ``<velocity>`` or an ``<orientation>``."""
+    ids = set()
+    for element in root.iter("dynamicObstacle"):
+        state = element.find("initialState")
+        if state is None or state.find("velocity") is None or state.find("orientation") is None:
+            with contextlib.suppress(TypeError, ValueError):
+                ids.add(int(element.get("id")))
+    return frozenset(ids)
 
 
 def _problem(problems, problem: int | None, path: Path):
@@ -192,7 +214,9 @@ class _Labelled:
         self.labels.extend([label] * len(obstacles))
 
 
-def _convert(path: Path, cr, planning_problem, source: str) -> Converted:
+def _convert(
+    path: Path, cr, planning_problem, source: str, frozen: bool, unknown_motion: frozenset[int]
+) -> Converted:
     pid = planning_problem.planning_problem_id
     init = planning_problem.initial_state
     ref = _position(init.position)
@@ -222,9 +246,19 @@ def _convert(path: Path, cr, planning_problem, source: str) -> Converted:
     for o in static:
         occupancy = o.obstacle_shape.compute_occupancy(o.initial_state)
         labelled.add(f"static obstacle {o.obstacle_id}", _from_occupancy(occupancy))
+    standing = []  # dynamic obstacles whose initial state has no velocity or orientation
     for o in dynamic:
         occupancy = o.obstacle_shape.compute_occupancy(o.initial_state)
-        labelled.add(f"dynamic obstacle {o.obstacle_id}", _from_occupancy(occupancy))
+        label = f"dynamic obstacle {o.obstacle_id}"
+        velocity = None
+        if not frozen and o.obstacle_id not in unknown_motion:
+            velocity = _initial_velocity(o.initial_state, label)
+        if velocity is None and not frozen:
+            standing.append(o.obstacle_id)
+        pieces = _from_occupancy(occupancy)
+        if velocity is not None and velocity != (0.0, 0.0):
+            pieces = [replace(piece, velocity=velocity) for piece in pieces]
+        labelled.add(label, pieces)
     environment = list(cr.environment_obstacle)
     for o in environment:
         labelled.add(f"environment obstacle {o.obstacle_id}", _from_occupancy(o.occupancy))
@@ -247,6 +281,8 @@ def _convert(path: Path, cr, planning_problem, source: str) -> Converted:
         n_lanelets=len(network.lanelets),
         static=static,
         dynamic=dynamic,
+        frozen=frozen,
+        standing=standing,
         environment=environment,
         t0=t0,
         max_time=max_time,
@@ -259,9 +295,13 @@ def _convert(path: Path, cr, planning_problem, source: str) -> Converted:
             "the converted scenario is outside the limits of docs/scenarios.md: "
             + _named(f"{exc.where}: {exc.problem}" if exc.where else exc.problem, labelled)
         ) from None
+    moving = sum(1 for o in labelled.obstacles if o.moving)
+    dynamic_note = (
+        f"{len(dynamic)} dynamic frozen" if frozen else f"{len(dynamic)} dynamic ({moving} moving)"
+    )
     summary = (
         f"{len(labelled.obstacles)} obstacles ({n_strips} road boundary strips, "
-        f"{len(static)} static, {len(dynamic)} dynamic frozen, {len(environment)} environment); "
+        f"{len(static)} static, {dynamic_note}, {len(environment)} environment); "
         f"start ({start.x:g}, {start.y:g}) at {start.speed:g} m/s, goal ({goal.x:g}, {goal.y:g})"
     )
     return Converted(parsed, text, summary)
@@ -312,6 +352,34 @@ def _r(value: float) -> float:
 
 # ---------------------------------------------------------------------------------------------
 # Obstacles
+
+
+def _initial_velocity(state, label: str) -> tuple[float, float] | None:
+    """A dynamic obstacle's velocity [m/s, world frame]: its initial speed along its initial
+    orientation (the middle of an interval), rounded like the coordinates; ``None`` when the
+    state has no velocity or no orientation.
+
+    The importer writes CommonRoad's coordinates as they are (no translation or rotation), so
+    the world frame is CommonRoad's. A speed above ``LIMITS.obstacle_speed`` is refused;
+    rounding never lifts one within it above it (such a pair is rounded towards zero)."""
+    if not (_has(state, "velocity") and _has(state, "orientation")):
+        return None
+    try:
+        speed = _value(state.velocity, "the initial velocity")
+        theta = _value(state.orientation, "the initial orientation")
+    except ConversionError as exc:
+        raise ConversionError(f"{label}: {exc}") from None
+    bound = LIMITS.obstacle_speed
+    if abs(speed) > bound:
+        raise ConversionError(
+            f"{label}: initial speed {abs(speed):g} m/s is above the limit for a moving obstacle "
+            f"({bound:g} m/s, docs/scenarios.md)"
+        )
+    vx, vy = speed * math.cos(theta), speed * math.sin(theta)
+    rounded = (_r(vx), _r(vy))
+    if math.hypot(*rounded) > bound:
+        rounded = (_r(math.trunc(vx * 1.0e4) / 1.0e4), _r(math.trunc(vy * 1.0e4) / 1.0e4))
+    return rounded
 
 
 def _from_occupancy(occupancy) -> list[Obstacle]:
@@ -621,6 +689,24 @@ def _header(**k) -> str:
     ref = k["ref"]
     n_strips = k["n_strips"]
     static, dynamic, environment = k["static"], k["dynamic"], k["environment"]
+    standing = k["standing"]
+    if k["frozen"]:
+        dynamic_text = (
+            f"{len(dynamic)} dynamic obstacles standing at their initial state (--frozen: "
+            "their velocities and trajectories are dropped)"
+        )
+    else:
+        dynamic_text = (
+            f"{len(dynamic)} dynamic obstacles at their initial state, each moving at its "
+            "initial velocity (the speed along the orientation, the middle of an interval; "
+            "world frame; constant: the trajectory is dropped)"
+        )
+        if standing:
+            ids = ", ".join(map(str, standing))
+            dynamic_text += (
+                f"; {len(standing)} of them ({ids}) have no initial velocity or orientation "
+                "and stand there"
+            )
     paragraphs = [
         f"Converted by `agv import commonroad` (commonroad-io {cr_version}) from "
         f"{Path(k['path']).name}: CommonRoad scenario {cr.scenario_id}, planning problem "
@@ -642,9 +728,7 @@ def _header(**k) -> str:
             else "no road boundary (no lanelets)."
         )
         + f" Then {len(static)} static obstacles (their shapes at their initial state), "
-        f"{len(dynamic)} dynamic obstacles frozen at their initial state (obstacles cannot move "
-        f"yet: their trajectories and velocities are dropped) and {len(environment)} "
-        "environment obstacles; circles stay circles.",
+        f"{dynamic_text} and {len(environment)} environment obstacles; circles stay circles.",
         f"max_time: {k['max_time']:g} s (twice the goal's latest time, at least "
         f"{MIN_MAX_TIME:g} s). LIDAR and planner: the defaults.",
     ]

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -41,6 +42,7 @@ from commonroad.scenario.scenario import ScenarioID
 from commonroad.scenario.state import CustomState, InitialState, KSState
 from commonroad.scenario.trajectory import Trajectory
 
+from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import load, save
 from tests.cli import AGV, agv, refusal
 
@@ -216,46 +218,151 @@ def test_goal_given_only_in_time_lies_along_the_start_lane(tmp_path):
     assert all(o.vertices is not None for o in s.obstacles)  # only the road's strips
 
 
-def test_dynamic_obstacle_is_frozen_at_its_initial_occupancy(tmp_path):
-    scenario = _road("Dynamic")
-    theta = 0.1
+def _car(x: float, y: float, theta: float, speed: float | None) -> InitialState:
+    """A dynamic obstacle's initial state; ``speed=None`` leaves the velocity out."""
+    if speed is None:
+        return InitialState(time_step=0, position=np.array([x, y]), orientation=theta)
+    return _initial(x, y, theta, speed)
+
+
+def _dynamic(tmp_path: Path, initial: InitialState, lanes: int = 2) -> tuple[Path, int]:
+    """``lanes`` lanes (the truck in the first), one car with ``initial`` and a trajectory."""
+    scenario = CRScenario(0.1, ScenarioID(map_name="Dynamic", map_id=1))
+    scenario.add_objects([_lanelet(k + 1, k * LANE) for k in range(lanes)])
+    x, y = initial.position
     states = [
         KSState(
             time_step=k,
-            position=np.array([60.0 + 1.2 * k, 5.25]),
-            orientation=theta,
-            velocity=12.0,
+            position=np.array([x + 0.5 * k, y]),
+            orientation=0.0,
+            velocity=5.0,
             steering_angle=0.0,
         )
         for k in range(1, 11)
     ]
     shape = RectObstacleShape(width=1.8, length=4.5)
+    car = scenario.generate_object_id()
     scenario.add_objects(
         DynamicObstacle(
-            scenario.generate_object_id(),
+            car,
             ObstacleType.CAR,
             shape,
-            _initial(60.0, 5.25, theta, 12.0),
+            initial,
             TrajectoryPrediction(Trajectory(1, states), shape),
         )
     )
-    problem = PlanningProblem(100, _initial(10.0, 1.75, 0.0, 12.0), _rect_goal(150.0, 1.75))
-    xml = _write(tmp_path / "dynamic.xml", scenario, [problem])
+    problem = PlanningProblem(100, _initial(10.0, 1.75, 0.0, 5.0), _rect_goal(150.0, 1.75))
+    return _write(tmp_path / "dynamic.xml", scenario, [problem]), car
+
+
+def _comment(path: Path) -> str:
+    return " ".join(line[2:] for line in path.read_text().splitlines() if line[:1] == "#")
+
+
+def _rectangle(x: float, y: float, theta: float) -> Polygon:
+    """The 4.5 x 1.8 m car centred on (x, y), its length along ``theta``."""
+    c, si = math.cos(theta), math.sin(theta)
+    return Polygon(
+        [
+            (x + c * a - si * b, y + si * a + c * b)
+            for a, b in ((2.25, 0.9), (-2.25, 0.9), (-2.25, -0.9), (2.25, -0.9))
+        ]
+    )
+
+
+def _on_road(scenario, road: Polygon = ROAD) -> list:
+    return [o for o in scenario.obstacles if o.polygon().intersects(road.buffer(-0.01))]
+
+
+# A car at 5 m/s along 30 deg; commonroad-io's writer keeps 4 decimals of an angle (cut)
+THETA = math.radians(30.0)
+THETA_WRITTEN = 0.5235  # rad
+VX, VY = 5.0 * math.cos(THETA_WRITTEN), 5.0 * math.sin(THETA_WRITTEN)  # 4.33036, 2.49957 m/s
+
+
+def test_dynamic_obstacle_moves_at_its_initial_velocity(tmp_path):
+    theta = THETA
+    xml, car = _dynamic(tmp_path, _car(40.0, 5.25, theta, 5.0), lanes=6)
+    assert f"<exact>{THETA_WRITTEN}</exact>" in xml.read_text()
     out = tmp_path / "dynamic.toml"
     result = _convert(xml, out)
     assert result.returncode == 0, result.stderr
     s = load(out)
-    c, si = math.cos(theta), math.sin(theta)
-    corners = [
-        (60.0 + c * a - si * b, 5.25 + si * a + c * b)
-        for a, b in ((2.25, 0.9), (-2.25, 0.9), (-2.25, -0.9), (2.25, -0.9))
-    ]
-    inside = [p for p in _polygons(s) if p.intersects(ROAD.buffer(-0.01))]
-    assert len(inside) == 1
-    assert inside[0].hausdorff_distance(Polygon(corners)) < 1e-3  # written to 0.1 mm
-    comment = " ".join(line[2:] for line in out.read_text().splitlines() if line[:1] == "#")
-    assert "1 dynamic obstacles frozen at their initial state" in comment
-    assert "cannot move yet" in comment
+    road = box(0.0, 0.0, LENGTH, 6 * LANE)
+    [obstacle] = _on_road(s, road)
+    # (5 cos 30, 5 sin 30) = (4.3301, 2.5); of the angle written, to 1e-4 m/s
+    assert obstacle.velocity == pytest.approx((VX, VY), abs=0.5e-4 + 1e-12)
+    assert obstacle.velocity == pytest.approx((4.3301, 2.5), abs=5e-4)
+    assert obstacle.polygon().hausdorff_distance(_rectangle(40.0, 5.25, theta)) < 1e-3
+    assert sum(o.moving for o in s.obstacles) == 1  # the road's strips stand
+    assert f"[{s.obstacles.index(obstacle)}] dynamic obstacle {car}" in _comment(out)
+    assert "each moving at its initial velocity" in _comment(out)
+    assert "frozen" not in _comment(out) and "cannot move" not in _comment(out)
+    assert "1 dynamic (1 moving)" in result.stdout
+    # the world moves it by velocity x t
+    i = s.obstacles.index(obstacle)
+    moved = s.world().at(2.0).obstacles[i]
+    assert moved.hausdorff_distance(_rectangle(40.0 + 2 * VX, 5.25 + 2 * VY, theta)) < 1e-3
+
+
+def test_a_converted_moving_obstacle_moves_in_the_closed_loop(tmp_path):
+    """The truck drives its lane at 5 m/s; the car ahead drives off up-right and the LIDAR sees
+    it where it is at each scan, not where it started."""
+    theta = THETA
+    xml, _ = _dynamic(tmp_path, _car(40.0, 5.25, theta, 5.0), lanes=6)
+    out = tmp_path / "dynamic.toml"
+    assert _convert(xml, out).returncode == 0
+    scenario = replace(load(out), max_time=3.0)
+    frames = []
+    Simulation(scenario, "variable").run(progress=frames.append)
+    assert frames and frames[-1].t_start >= 1.5
+    start = _rectangle(40.0, 5.25, theta)
+    for frame in frames[1:]:
+        t = frame.t_start
+        now = _rectangle(40.0 + VX * t, 5.25 + VY * t, theta)
+        scan = frame.scan
+        xy = np.column_stack(
+            [scan.x + scan.ranges * np.cos(scan.angles), scan.y + scan.ranges * np.sin(scan.angles)]
+        )[scan.hit]
+        points = shapely.points(xy)
+        on_car = points[shapely.distance(now.buffer(0.5), points) == 0.0]
+        assert len(on_car) >= 3, t
+        assert np.max(shapely.distance(now.exterior, on_car)) < 0.01, t
+        if t >= 1.5:  # 5 t m along, its 4.5 m length well clear of where it started
+            assert np.min(shapely.distance(start, on_car)) > 5.0 * t - 4.5 - 0.01, t
+
+
+def _drop_from_dynamic_initial_states(xml: Path, tag: str) -> None:
+    """Remove ``<tag>`` from every ``<dynamicObstacle>``'s ``<initialState>`` in the file."""
+    tree = ElementTree.parse(xml)
+    for obstacle in tree.getroot().iter("dynamicObstacle"):
+        state = obstacle.find("initialState")
+        for element in state.findall(tag):
+            state.remove(element)
+    tree.write(xml, encoding="utf-8", xml_declaration=True)
+
+
+@pytest.mark.parametrize("missing", ["velocity", "orientation"])
+def test_a_dynamic_obstacle_without_initial_velocity_or_orientation_stands(tmp_path, missing):
+    """The file reader fills either in with 0: a car at 8 m/s without an orientation would
+    otherwise be sent along +x."""
+    xml, car = _dynamic(tmp_path, _car(60.0, 5.25, 0.5, 8.0))
+    _drop_from_dynamic_initial_states(xml, missing)
+    out = tmp_path / "standing.toml"
+    result = _convert(xml, out)
+    assert result.returncode == 0, result.stderr
+    [obstacle] = _on_road(load(out))
+    assert obstacle.velocity == (0.0, 0.0)
+    assert f"1 of them ({car}) have no initial velocity or orientation" in _comment(out)
+    assert "1 dynamic (0 moving)" in result.stdout
+
+
+def test_a_dynamic_obstacle_faster_than_the_limit_is_refused(tmp_path, sentinel):
+    xml, car = _dynamic(tmp_path, _car(60.0, 5.25, 0.0, 60.0))
+    line = refusal(_convert(xml, sentinel))
+    assert f"planning problem 100: dynamic obstacle {car}: " in line
+    assert "initial speed 60 m/s" in line and "50 m/s" in line
+    assert _unchanged(sentinel)
 
 
 def test_ring_road_has_strips_on_both_sides_and_a_time_goal_past_lanelet_ends(tmp_path):
