@@ -102,7 +102,7 @@ def _import_commonroad(args: argparse.Namespace) -> int:
     from app.importers.commonroad import ConversionError, convert_file
 
     try:
-        converted = convert_file(args.file, args.out, problem=args.problem)
+        converted = convert_file(args.file, args.out, problem=args.problem, frozen=args.frozen)
     except ConversionError as exc:
         print(f"agv import commonroad: {exc}", file=sys.stderr)
         return 2
@@ -118,8 +118,9 @@ def _add_import(sub: argparse._SubParsersAction) -> None:
         help="a CommonRoad XML scenario (needs the commonroad extra)",
         description="Convert one planning problem of a CommonRoad XML scenario into a scenario "
         "file: the road's outline as thin obstacle strips, static obstacles and the initial "
-        "occupancy of dynamic ones as obstacles, the start and the goal from the planning "
-        "problem (docs/scenarios.md, 'Importing CommonRoad scenarios'). Needs commonroad-io: "
+        "occupancy of dynamic ones, moving at their initial velocity, as obstacles, the start "
+        "and the goal from the planning problem (docs/scenarios.md, 'Importing CommonRoad "
+        "scenarios'). Needs commonroad-io: "
         "pip install -e '.[commonroad]'. Exit status: 0 when the file is written, 2 on bad "
         "input (nothing is written), 1 on an internal error.",
     )
@@ -139,6 +140,12 @@ def _add_import(sub: argparse._SubParsersAction) -> None:
         required=True,
         metavar="FILE.toml",
         help="scenario file to write (TOML; an existing file is replaced)",
+    )
+    cr.add_argument(
+        "--frozen",
+        action="store_true",
+        help="dynamic obstacles stand at their initial occupancy (default: they move at their "
+        "initial velocity)",
     )
     cr.set_defaults(run=_import_commonroad)
 

@@ -332,6 +332,21 @@ def test_a_converted_moving_obstacle_moves_in_the_closed_loop(tmp_path):
             assert np.min(shapely.distance(start, on_car)) > 5.0 * t - 4.5 - 0.01, t
 
 
+def test_frozen_keeps_dynamic_obstacles_standing(tmp_path):
+    xml, _ = _dynamic(tmp_path, _car(60.0, 5.25, 0.1, 12.0))
+    out = tmp_path / "frozen.toml"
+    result = _convert(xml, out, "--frozen")
+    assert result.returncode == 0, result.stderr
+    s = load(out)
+    [obstacle] = _on_road(s)
+    assert obstacle.velocity == (0.0, 0.0)
+    assert obstacle.polygon().hausdorff_distance(_rectangle(60.0, 5.25, 0.1)) < 1e-3
+    body = [line for line in out.read_text().splitlines() if not line.startswith("#")]
+    assert not any("velocity" in line for line in body)
+    assert "1 dynamic obstacles standing at their initial state (--frozen" in _comment(out)
+    assert "1 dynamic frozen" in result.stdout
+
+
 def _drop_from_dynamic_initial_states(xml: Path, tag: str) -> None:
     """Remove ``<tag>`` from every ``<dynamicObstacle>``'s ``<initialState>`` in the file."""
     tree = ElementTree.parse(xml)
