@@ -45,6 +45,7 @@ class ScenarioLimits:
     lines: int = 64  # max_lines: half-planes per sub-region
     samples: int = 10_001  # points of a plan sampled for the comparator
     sequences: int = 1000  # max_sequences
+    body_circles: int = 12  # circles of the body footprint: 16 rows per node each
 
 
 LIMITS = ScenarioLimits()
@@ -60,6 +61,7 @@ INTEGER_LIMITS = {
     "max_lines": LIMITS.lines,
     "samples": LIMITS.samples,
     "max_sequences": LIMITS.sequences,
+    "body_circles": LIMITS.body_circles,
 }
 
 # [planner] times and the limit that bounds each [s]
