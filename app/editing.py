@@ -1,4 +1,5 @@
-"""Field editing in the web planner: move, turn, resize, add and delete obstacles, and undo.
+"""Field editing in the web planner: move, turn, resize, add and delete obstacles, set their
+velocities, and undo.
 
 Every edit is a function of the field that the runner applies under its own lock
 (``Runner.edit_field``): it is applied only when the scenario loader accepts the edited field and
@@ -17,6 +18,7 @@ from dataclasses import replace
 
 from shapely import affinity
 
+from agv_core.sim.limits import LIMITS
 from agv_core.sim.scenario import Obstacle, Scenario, ScenarioError
 from app import geometry as geo
 from app.refusal import RefusedError
@@ -33,23 +35,52 @@ UNDO_KEPT = 20  # field edits that Undo can take back
 
 def moved(obstacle: Obstacle, shift: tuple[float, float], yaw: float) -> Obstacle:
     """The obstacle turned by ``yaw`` about its centroid, then shifted; coordinates to 1 mm
-    (so a downloaded field reads 392.0, not 391.99999999999994)."""
+    (so a downloaded field reads 392.0, not 391.99999999999994). Its velocity stays (a turn
+    turns the shape, not the direction it travels)."""
+    v = obstacle.velocity
     if obstacle.center is not None:
         return Obstacle(
             center=(_mm(obstacle.center[0] + shift[0]), _mm(obstacle.center[1] + shift[1])),
             radius=obstacle.radius,
+            velocity=v,
         )
     polygon = affinity.rotate(obstacle.polygon(), yaw, origin="centroid", use_radians=True)
     polygon = affinity.translate(polygon, *shift)
-    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
+    return Obstacle(
+        vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]), velocity=v
+    )
 
 
 def resized(obstacle: Obstacle, factor: float) -> Obstacle:
     """The obstacle scaled by ``factor`` about its centroid (a circle: its radius)."""
+    v = obstacle.velocity
     if obstacle.center is not None:
-        return Obstacle(center=obstacle.center, radius=_mm(obstacle.radius * factor))
+        return Obstacle(center=obstacle.center, radius=_mm(obstacle.radius * factor), velocity=v)
     polygon = affinity.scale(obstacle.polygon(), factor, factor, origin="centroid")
-    return Obstacle(vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]))
+    return Obstacle(
+        vertices=tuple((_mm(x), _mm(y)) for x, y in polygon.exterior.coords[:-1]), velocity=v
+    )
+
+
+def with_velocity(field: Scenario, obstacle: Obstacle, velocity: tuple[float, float]) -> Scenario:
+    """``field`` with ``obstacle`` travelling at ``velocity`` [m/s, world frame, to 1 mm/s] from
+    t = 0; RefusedError unless it is finite and no faster than LIMITS.obstacle_speed.
+
+    (The runner then checks that the scenario loader accepts the new field.)
+    """
+    if len(velocity) != 2 or not all(math.isfinite(v) for v in velocity):
+        raise RefusedError("Velocity refused", "the velocity is not a pair of finite numbers")
+    vx, vy = (_mm(v) for v in velocity)
+    speed, bound = math.hypot(vx, vy), LIMITS.obstacle_speed
+    if speed > bound:
+        raise RefusedError(
+            "Velocity refused", f"{speed:.3g} m/s is faster than an obstacle may be ({bound:g} m/s)"
+        )
+    if obstacle not in field.obstacles:
+        raise RefusedError(
+            "Velocity refused", "the field changed during the drag; drag the arrow again"
+        )
+    return replaced(field, obstacle, replace(obstacle, velocity=(vx, vy)))
 
 
 def _mm(value: float) -> float:
@@ -138,6 +169,15 @@ class FieldEditor:
         and shifted, if allowed."""
         with self._lock:
             self._apply("Move refused", lambda field: moved_in(field, obstacle, shift, yaw))
+        self._on_edited()
+
+    def set_velocity(self, obstacle: Obstacle, velocity: tuple[float, float]) -> None:
+        """A velocity arrow was dropped: ``obstacle`` (as drawn) travels at ``velocity`` from
+        t = 0, if allowed."""
+        with self._lock:
+            self._apply("Velocity refused", lambda field: with_velocity(field, obstacle, velocity))
+            if self._selected == obstacle:
+                self._deselect()
         self._on_edited()
 
     def add(self) -> None:

@@ -190,6 +190,24 @@ def goal_arrow(
     return np.array([[[x - d[0], y - d[1], z], [x + d[0], y + d[1], z]]], dtype=np.float32)
 
 
+def velocity_arrow(
+    x: float, y: float, vx: float, vy: float, z: float, seconds: float
+) -> np.ndarray:
+    """(3, 2, 3) arrow from (x, y) to where a velocity (vx, vy) takes it in ``seconds``: the
+    shaft and two head strokes, each a quarter of the shaft (at most 3 m) at 25 deg to it.
+    A zero velocity gives three zero-length segments at (x, y)."""
+    dx, dy = vx * seconds, vy * seconds
+    length = math.hypot(dx, dy)
+    tip = np.array([x + dx, y + dy, z])
+    segments = [[[x, y, z], tip]]
+    head = min(0.25 * length, 3.0)
+    back = math.atan2(-dy, -dx) if length > 0.0 else 0.0
+    for side in (-1.0, 1.0):
+        a = back + side * math.radians(25.0)
+        segments.append([tip, tip + head * np.array([math.cos(a), math.sin(a), 0.0])])
+    return np.array(segments, dtype=np.float32)
+
+
 def speed_segment_colours(trajectory: Trajectory) -> np.ndarray:
     """(N-1, 2, 3) colours of a trajectory's segments by its planned speed U (style scale)."""
     u = np.asarray(trajectory.U, dtype=float)

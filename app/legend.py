@@ -75,6 +75,8 @@ def legend_entries() -> tuple[tuple[str, str], ...]:
     return (
         (_swatch(style.TRUCK), "truck"),
         (_swatch(style.OBSTACLE), "obstacles"),
+        (_swatch(style.VELOCITY, "line"), f"velocity of a moving obstacle ({style.ARROW_S:g} s)"),
+        (_swatch(style.TRACKED, "line"), "the planner's tracked estimate of it (thin)"),
         (_swatch(style.RAY_HIT, "line"), "LIDAR ray: hit"),
         (_swatch(style.RAY_MISS, "line"), "LIDAR ray: no hit"),
         (_region("triangle"), "triangle sub-region"),

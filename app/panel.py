@@ -42,8 +42,9 @@ RAYS_HINT = (
     "off: none"
 )
 EDIT_HINT = (
-    "off: obstacles cannot be dragged; move: drag an obstacle by its arrows or square; "
-    "turn: turn it by its ring"
+    "off: obstacles cannot be dragged, moving ones move; move: drag an obstacle (where it is "
+    "at t = 0) by its arrows or square; turn: turn it by its ring; velocity: drag the gizmo at "
+    "its velocity arrow's tip (1 s of travel; a standing obstacle's is at its centre)"
 )
 CAMERA_HINT = (
     "Top view: the whole field from above (for editing); Chase: follow the truck, keeping "

@@ -439,8 +439,8 @@ class Runner:
             shown = bisect.bisect_right(self._times, self._display_t(time.perf_counter())) - 1
             trucks = [*self._states[max(shown, 0) :: TRUCK_CHECK_EVERY], self.sim.plant.state]
             world = field.world()
-            for state in trucks:
-                hit = world.colliding(
+            for state in trucks:  # a moving obstacle: where it is when the truck is there
+                hit = world.at(state.t).colliding(
                     footprint(state.front_x, state.front_y, state.psi, self.sim.vehicle)
                 )
                 if hit:

@@ -1,5 +1,11 @@
 """The 3D scene: truck, obstacles with drag gizmos, LIDAR rays, sub-regions, trajectories, goal.
 
+A moving obstacle is drawn where it is at the shown time (``View.t``: live, or the cycle the
+Timeline replays) by setting its node's position, with its velocity arrow (ARROW_S of travel)
+on top; the planner's tracked estimates are thinner arrows. With Edit field on, every obstacle
+stands where it is at t = 0, the position a drag edits; in the ``velocity`` mode a gizmo at each
+arrow's tip (at the centre of a standing obstacle) sets the velocity.
+
 Built once per field; ``update(view)`` changes handles in place (``.points``, ``.position``,
 ``.vertices``) and only touches what changed since the last call. A gizmo's drop and a click
 report the obstacle as drawn; a drop the server refuses puts the gizmo back, and the refusal
@@ -22,19 +28,24 @@ import viser
 import viser.transforms as vtf
 
 from agv_core.planning.plan import Trajectory
+from agv_core.sensing.tracking import Track, TrackingSettings
 from agv_core.sim.scenario import Obstacle, Scenario
 from app import geometry as geo
 from app import style
 from app.refusal import Notifier, Notify, RefusedError, guarded
 from app.runner import View
-from app.style import REGION_STYLE, TRAJECTORY_STYLE
+from app.style import ARROW_S, REGION_STYLE, TRAJECTORY_STYLE
 from app.truck import Truck
 
-EDIT_MODES = ("off", "move", "turn")  # the gizmos: hidden, x/y arrows and square, yaw ring
+# the gizmos: hidden, x/y arrows and square, yaw ring, x/y arrows at each velocity arrow's tip
+EDIT_MODES = ("off", "move", "turn", "velocity")
 GIZMO_SCALE = 10.0
+TIP_SCALE = 6.0
+ARROW_Z = 0.5  # [m] the arrows' height above the obstacles' tops
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
 ObstacleClicked = Callable[[Obstacle], None]
+ObstacleVelocity = Callable[[Obstacle, tuple[float, float]], None]
 PICK_HALF_WIDTH = 1.5  # [m] half the width of a candidate's clickable band
 PICK_Z = 0.5  # [m] the bands' height; each next candidate's 1 cm higher (no coplanar faces)
 
@@ -61,10 +72,11 @@ class Scene:
         on_clicked: ObstacleClicked,
         notifier: Notifier,
         on_candidate: CandidateClicked = lambda _client, _key: None,
+        on_velocity: ObstacleVelocity = lambda _obstacle, _velocity: None,
     ) -> None:
         self.server = server
         self.on_moved, self.on_clicked, self.notifier = on_moved, on_clicked, notifier
-        self.on_candidate = on_candidate
+        self.on_candidate, self.on_velocity = on_candidate, on_velocity
         scene = server.scene
         self.truck = Truck(server)
         self.rays = self._lines("/lidar/rays", (200, 200, 200), 1.0)
@@ -100,13 +112,17 @@ class Scene:
         self._picked_of: tuple[int, int] | None = None  # (run, cycle) of the picks
         self._clicked: dict[int, viser.LineSegmentsHandle] = {}  # client id: its highlight
         self._clicked_lock = threading.Lock()
+        self.tracked = self._lines("/tracks/velocity", style.TRACKED, style.TRACKED_WIDTH)
         self.path = self._lines("/path", style.PATH, 2.0)
         self.ghost = self._lines("/baseline/path", style.GHOST, 2.5)
         self._ghost_of = None  # the baseline drawn
         self.obstacles: list[
             tuple[viser.TransformControlsHandle | viser.FrameHandle, viser.MeshHandle]
         ] = []
-        self.origins: list[tuple[float, float]] = []
+        self.origins: list[tuple[float, float]] = []  # each obstacle's centroid at t = 0
+        self.arrows: dict[int, viser.LineSegmentsHandle] = {}  # obstacle index: its arrow
+        self.tips: dict[int, viser.TransformControlsHandle] = {}  # in the velocity mode
+        self._moved_t: float | None = None  # the time the moving obstacles are drawn at
         self.drawn: tuple[Obstacle, ...] = ()
         self.ground = None
         self.goal = None
@@ -128,11 +144,13 @@ class Scene:
         self._field_key = key
         scene = self.server.scene
         with self.server.atomic():
+            for handle in (*self.arrows.values(), *self.tips.values()):
+                handle.remove()
             for gizmo, prism in self.obstacles:
                 prism.remove()
                 gizmo.remove()
-            self.obstacles = []
-            self.origins = []
+            self.obstacles, self.origins, self.arrows, self.tips = [], [], {}, {}
+            self._moved_t = None
             self.drawn = scenario.obstacles
             s, g = scenario.start, scenario.goal
             cx, cy, size = geo.ground((s.x, s.y), (g.x, g.y))
@@ -169,7 +187,7 @@ class Scene:
         c = polygon.centroid
         at = (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5)
         mode = self.edit_mode
-        if mode == "off":  # no gizmo: a plain frame holds the prism
+        if mode in ("off", "velocity"):  # no gizmo: a plain frame holds the prism
             gizmo = self.server.scene.add_frame(f"/obstacles/o{i}", show_axes=False, position=at)
         else:
             gizmo = self.server.scene.add_transform_controls(
@@ -196,10 +214,72 @@ class Scene:
             if getattr(event, "phase", "end") == "end" and self.edit_mode != "off":
                 self._drop(*drawn)
 
-        if mode != "off":
+        if mode in ("move", "turn"):
             gizmo.on_update(guarded(self.notifier, dropped))
         prism.on_click(guarded(self.notifier, lambda _notify, _e: self.on_clicked(obstacle)))
         self.obstacles.append((gizmo, prism))
+        vx, vy = obstacle.velocity
+        if obstacle.moving:
+            self.arrows[i] = self.server.scene.add_line_segments(
+                f"/obstacles/o{i}/velocity",
+                geo.velocity_arrow(0.0, 0.0, vx, vy, ARROW_Z - 0.5, ARROW_S),
+                style.VELOCITY,
+                thickness=style.VELOCITY_WIDTH,
+                thickness_units="screen",
+            )
+        if mode == "velocity":
+            self._add_tip(i, obstacle)
+
+    def _add_tip(self, i: int, obstacle: Obstacle) -> None:
+        """A gizmo at the tip of obstacle ``i``'s arrow (its centre when it stands)."""
+        vx, vy = obstacle.velocity
+        tip = self.server.scene.add_transform_controls(
+            f"/obstacles/o{i}/tip",
+            scale=TIP_SCALE,
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            depth_test=False,
+            position=(vx * ARROW_S, vy * ARROW_S, ARROW_Z - 0.5),
+        )
+
+        def dropped(_notify: Notify, event) -> None:
+            if getattr(event, "phase", "end") == "end" and self.edit_mode == "velocity":
+                self._drop_tip(tip, obstacle)
+
+        tip.on_update(guarded(self.notifier, dropped))
+        self.tips[i] = tip
+
+    def drop_tip(self, i: int) -> None:
+        """Obstacle ``i``'s velocity gizmo was let go, as at the end of its drag."""
+        self._drop_tip(self.tips[i], self.drawn[i])
+
+    def _drop_tip(self, tip, obstacle: Obstacle) -> None:
+        """Report the velocity the tip's place gives; put the tip back if that raises."""
+        vx, vy = obstacle.velocity
+        try:
+            with np.errstate(all="ignore"):  # a client's pose can be anything: checked later
+                p = np.asarray(tip.position, dtype=float)
+                velocity = (float(p[0]) / ARROW_S, float(p[1]) / ARROW_S)
+            self.on_velocity(obstacle, velocity)
+        except Exception:
+            tip.position = (vx * ARROW_S, vy * ARROW_S, ARROW_Z - 0.5)
+            raise
+
+    def position_at(self, i: int, t: float) -> tuple[float, float, float]:
+        """Where obstacle ``i``'s node is drawn at time ``t``: its centroid at t = 0 moved by
+        its velocity times t (a standing one stays)."""
+        x0, y0 = self.origins[i]
+        vx, vy = self.drawn[i].velocity
+        return (x0 + vx * t, y0 + vy * t, geo.OBSTACLE_HEIGHT + 0.5)
+
+    def _move_obstacles(self, t: float) -> None:
+        """Put the moving obstacles where they are at ``t`` (with Edit field off; on, each
+        stays at its t = 0 position, which a drag edits)."""
+        if self.edit_mode != "off" or not self.arrows or t == self._moved_t:
+            return
+        self._moved_t = t
+        for i in self.arrows:
+            self.obstacles[i][0].position = self.position_at(i, t)
 
     def drop(self, i: int) -> None:
         """Obstacle ``i``'s gizmo was let go, as at the end of its drag."""
@@ -234,6 +314,7 @@ class Scene:
     def update(self, view: View) -> None:
         with self.server.atomic():
             self.truck.show(view.state, view.pose, view.t)
+            self._move_obstacles(view.t)
             if len(view.path) > 1 and abs(view.t - self._path_t) >= PATH_PERIOD_S:
                 self._path_t = view.t
                 self.path.points = geo.path_segments(np.array(view.path), 0.15)
@@ -269,6 +350,7 @@ class Scene:
                 self.regions[key].vertices = vertices
                 self.regions[key].faces = faces
             self.outlines.points = geo.outline_segments(frame.region)
+            self.tracked.points = tracked_arrows(frame.tracks)
             chosen_segments = geo.trajectory_segments([plan.trajectory], 0.4)
             self.candidates["chosen"].points = chosen_segments
             if len(plan.trajectory.x) > 1:  # coloured by its planned speed (Legend: scale)
@@ -339,3 +421,17 @@ class Scene:
         """A tab has gone: its highlight with it."""
         with self._clicked_lock:
             self._clicked.pop(client_id, None)
+
+
+def tracked_arrows(tracks: tuple[Track, ...]) -> np.ndarray:
+    """The arrows of the tracks the planner counts as moving (default TrackingSettings): from
+    each track's centroid to where its estimated velocity takes it in ARROW_S, just above the
+    true arrows."""
+    settings = TrackingSettings()
+    z = geo.OBSTACLE_HEIGHT + ARROW_Z + 0.3
+    arrows = [
+        geo.velocity_arrow(*track.centroid, *track.velocity, z, ARROW_S)
+        for track in tracks
+        if track.moving(settings)
+    ]
+    return np.concatenate(arrows) if arrows else np.zeros((1, 2, 3), dtype=np.float32)

@@ -104,6 +104,7 @@ class PlannerApp:
             self.editor.select,
             self._notifier,
             on_candidate=self.candidate_clicked,
+            on_velocity=self.editor.set_velocity,
         )
         self.panel = Panel(
             self.server,

@@ -23,6 +23,11 @@ TRAJECTORY_STYLE: dict[str, tuple[RGB, float]] = {  # colour, width in pixels
 }
 CLICKED: RGB = (0, 230, 230)  # the candidate clicked in a tab, drawn in that tab only
 CLICKED_WIDTH = 7.0  # pixels
+VELOCITY: RGB = (255, 0, 110)  # a moving obstacle's velocity arrow (its true velocity)
+TRACKED: RGB = (0, 150, 140)  # the planner's tracked estimate of an object's velocity
+VELOCITY_WIDTH = 5.0  # pixels
+ARROW_S = 1.0  # [s] a velocity arrow reaches where its object is this much later
+TRACKED_WIDTH = 2.0
 PATH: RGB = (20, 20, 20)
 GOAL: RGB = (220, 0, 160)
 GHOST: RGB = (150, 60, 220)  # the baseline run's driven path
