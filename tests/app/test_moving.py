@@ -11,10 +11,12 @@ import time
 import numpy as np
 import pytest
 
+from agv_core.sensing.tracking import Track, TrackingSettings
 from agv_core.sim.scenario import dumps, load, parse
 from app import geometry as geo
 from app.catalogue import SCENARIOS
 from app.refusal import RefusedError
+from app.scene import tracked_arrows
 from app.server import PlannerApp, with_settings
 
 CROSSING = SCENARIOS / "crossing.toml"
@@ -67,6 +69,36 @@ def test_velocity_arrow_runs_one_second_of_travel_with_a_head():
     ends = sorted(tuple(stroke[1][:2]) for stroke in arrow[1:])
     assert ends[0] == pytest.approx((14.0 + back[0], 20.0 - back[1]), abs=1e-5)
     assert ends[1] == pytest.approx((14.0 + back[0], 20.0 + back[1]), abs=1e-5)
+
+
+def test_only_tracks_counted_as_moving_get_an_estimate_arrow():
+    seen = np.zeros((0, 2))
+    moving = Track(
+        1, 0.5, (10.0, 20.0), seen, (4.0, 3.0), 1, measured=((4.0, 3.0),), evident=(True,)
+    )
+    slow = Track(2, 0.5, (0.0, 0.0), seen, (0.5, 0.0), 1, measured=((0.5, 0.0),), evident=(True,))
+    unmeasured = Track(3, 0.5, (5.0, 5.0), seen)
+    arrows = tracked_arrows((moving, slow, unmeasured))
+    assert arrows.shape == (3, 2, 3)  # one arrow: a shaft and two head strokes
+    np.testing.assert_allclose(arrows[0][:, :2], [[10.0, 20.0], [14.0, 23.0]])
+    assert arrows[0][0][2] > geo.OBSTACLE_HEIGHT  # above the walls
+    assert not tracked_arrows((slow, unmeasured)).any()
+
+
+def test_the_planners_estimate_of_the_box_is_drawn_near_its_true_velocity(app):
+    steps(app, 2)
+    frame = app.runner.view().frame
+    moving = [tr for tr in frame.tracks if tr.moving(TrackingSettings())]
+    assert len(moving) == 1  # the box, seen from 80 m at the second scan
+    (vx, vy), (cx, cy) = moving[0].velocity, moving[0].centroid
+    assert (
+        math.hypot(vx - 5.0, vy) < 1.5
+        and math.hypot(cx + 40.0 - 5.0 * frame.t_start, cy - 80.0) < 3.0
+    )
+    wait_for(
+        lambda: np.allclose(app.scene.tracked.points[0][:, :2], [[cx, cy], [cx + vx, cy + vy]]),
+        what="the estimate's arrow",
+    )
 
 
 def test_a_moving_obstacle_is_drawn_where_it_is_live_and_on_the_timeline(app):
@@ -169,3 +201,17 @@ def test_moving_growing_and_downloading_keep_the_velocity_and_an_upload_moves(ap
     )
     t = steps(app, 2)
     wait_for(lambda: drawn_at(app, -40.0, 90.0 - 2.0 * t), what="the uploaded box at t")
+
+
+def test_a_velocity_that_brings_the_box_onto_the_truck_now_is_refused(app):
+    t = steps(app, 4)
+    s = app.runner.view().state
+    # the box's centroid onto the truck's front axle at the shown time: (-40, 80) + v t
+    velocity = ((s.front_x + 40.0) / t, (s.front_y - 80.0) / t)
+    assert math.hypot(*velocity) < 50.0  # allowed as a speed: only where it takes the box is not
+    tip = velocity_mode(app)
+    before = app.runner.scenario
+    tip.position = (*velocity, 0.0)
+    with pytest.raises(RefusedError, match="on the truck"):
+        app.scene.drop_tip(0)
+    assert app.runner.scenario is before

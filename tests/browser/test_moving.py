@@ -44,14 +44,11 @@ def test_the_crossing_box_moves_with_its_arrow_when_the_run_steps(session):
         wait_for(lambda c=cycle: app.runner.view().cycle > c, 120, "a replan")
     t = app.runner.view().t
     assert t > 0.0
-    page.wait_for_function(
-        f"() => Math.abs(({BOX_X})() - {-40.0 + 5.0 * t}) < 1e-3", timeout=60000
-    )
+    moved = f"() => Math.abs(({BOX_X})() - {-40.0 + 5.0 * t}) < 1e-3"  # (-40, 80) + (5, 0) t
+    page.wait_for_function(moved, timeout=60000)
     assert page.evaluate(HAS, "/obstacles/o0/velocity")
     choose(page, "Edit field", "velocity")
     page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0/tip", timeout=60000)
     page.wait_for_function(f"() => Math.abs(({BOX_X})() + 40.0) < 1e-3", timeout=60000)
     choose(page, "Edit field", "off")
-    page.wait_for_function(
-        f"() => Math.abs(({BOX_X})() - {-40.0 + 5.0 * t}) < 1e-3", timeout=60000
-    )
+    page.wait_for_function(moved, timeout=60000)
