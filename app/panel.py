@@ -265,8 +265,8 @@ class Panel:
             download.on_click(self._on(lambda _n, e: actions.download(e.client)))
             undo = gui.add_button(
                 "Undo last edit",
-                hint="Take back the last move, turn, addition "
-                "or deletion (the newest 20, since the field was loaded)",
+                hint="Take back the last move, turn, velocity, resize, "
+                "addition or deletion (the newest 20, since the field was loaded)",
             )
             undo.on_click(self._on(lambda _n, _e: actions.undo()))
             add = gui.add_button("Add obstacle")

@@ -41,7 +41,7 @@ from app.truck import Truck
 EDIT_MODES = ("off", "move", "turn", "velocity")
 GIZMO_SCALE = 10.0
 TIP_SCALE = 6.0
-ARROW_Z = 0.5  # [m] the arrows' height above the obstacles' tops
+NODE_Z = geo.OBSTACLE_HEIGHT + 0.5  # [m] an obstacle's node (gizmo, arrow, tip) over its top
 PATH_PERIOD_S = 0.5  # the driven path is resent at most this often
 ObstacleMoved = Callable[[Obstacle, tuple[float, float], float], None]
 ObstacleClicked = Callable[[Obstacle], None]
@@ -185,7 +185,7 @@ class Scene:
 
     def _add_obstacle(self, i: int, obstacle: Obstacle, polygon) -> None:
         c = polygon.centroid
-        at = (c.x, c.y, geo.OBSTACLE_HEIGHT + 0.5)
+        at = (c.x, c.y, NODE_Z)
         mode = self.edit_mode
         if mode in ("off", "velocity"):  # no gizmo: a plain frame holds the prism
             gizmo = self.server.scene.add_frame(f"/obstacles/o{i}", show_axes=False, position=at)
@@ -201,7 +201,7 @@ class Scene:
                 position=at,
             )
         vertices, faces = geo.prism(polygon, (c.x, c.y))
-        vertices[:, 2] -= geo.OBSTACLE_HEIGHT + 0.5
+        vertices[:, 2] -= NODE_Z
         prism = self.server.scene.add_mesh_simple(
             f"/obstacles/o{i}/prism", vertices, faces, color=style.OBSTACLE
         )
@@ -222,7 +222,7 @@ class Scene:
         if obstacle.moving:
             self.arrows[i] = self.server.scene.add_line_segments(
                 f"/obstacles/o{i}/velocity",
-                geo.velocity_arrow(0.0, 0.0, vx, vy, ARROW_Z - 0.5, ARROW_S),
+                geo.velocity_arrow(0.0, 0.0, vx, vy, 0.0, ARROW_S),
                 style.VELOCITY,
                 thickness=style.VELOCITY_WIDTH,
                 thickness_units="screen",
@@ -239,7 +239,7 @@ class Scene:
             active_axes=(True, True, False),
             disable_rotations=True,
             depth_test=False,
-            position=(vx * ARROW_S, vy * ARROW_S, ARROW_Z - 0.5),
+            position=(vx * ARROW_S, vy * ARROW_S, 0.0),
         )
 
         def dropped(_notify: Notify, event) -> None:
@@ -262,7 +262,7 @@ class Scene:
                 velocity = (float(p[0]) / ARROW_S, float(p[1]) / ARROW_S)
             self.on_velocity(obstacle, velocity)
         except Exception:
-            tip.position = (vx * ARROW_S, vy * ARROW_S, ARROW_Z - 0.5)
+            tip.position = (vx * ARROW_S, vy * ARROW_S, 0.0)
             raise
 
     def position_at(self, i: int, t: float) -> tuple[float, float, float]:
@@ -270,7 +270,7 @@ class Scene:
         its velocity times t (a standing one stays)."""
         x0, y0 = self.origins[i]
         vx, vy = self.drawn[i].velocity
-        return (x0 + vx * t, y0 + vy * t, geo.OBSTACLE_HEIGHT + 0.5)
+        return (x0 + vx * t, y0 + vy * t, NODE_Z)
 
     def _move_obstacles(self, t: float) -> None:
         """Put the moving obstacles where they are at ``t`` (with Edit field off; on, each
@@ -284,7 +284,7 @@ class Scene:
     def drop(self, i: int) -> None:
         """Obstacle ``i``'s gizmo was let go, as at the end of its drag."""
         x0, y0 = self.origins[i]
-        self._drop(self.obstacles[i][0], self.drawn[i], (x0, y0, geo.OBSTACLE_HEIGHT + 0.5))
+        self._drop(self.obstacles[i][0], self.drawn[i], (x0, y0, NODE_Z))
 
     def _drop(self, gizmo, obstacle: Obstacle, origin: tuple[float, float, float]) -> None:
         """Report the gizmo's shift and turn since it was drawn; put it back if that raises."""
@@ -428,7 +428,7 @@ def tracked_arrows(tracks: tuple[Track, ...]) -> np.ndarray:
     each track's centroid to where its estimated velocity takes it in ARROW_S, just above the
     true arrows."""
     settings = TrackingSettings()
-    z = geo.OBSTACLE_HEIGHT + ARROW_Z + 0.3
+    z = NODE_Z + 0.3
     arrows = [
         geo.velocity_arrow(*track.centroid, *track.velocity, z, ARROW_S)
         for track in tracks
