@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+import viser
 
 from agv_core.sensing.tracking import Track, TrackingSettings
 from agv_core.sim.scenario import dumps, load, parse
@@ -52,6 +53,14 @@ def app():
 def drawn_at(app, x: float, y: float) -> bool:
     drawn = app.scene.obstacles  # empty while the draw thread redraws the field
     return bool(drawn) and np.allclose(drawn[0][0].position, (x, y, TOP), atol=1e-6)
+
+
+def move_gizmo(app):
+    """Obstacle 0's move gizmo, once the draw thread has drawn it (None before)."""
+    drawn = app.scene.obstacles
+    if drawn and isinstance(drawn[0][0], viser.TransformControlsHandle):
+        return drawn[0][0]
+    return None
 
 
 def velocity_mode(app):
@@ -174,8 +183,8 @@ def test_the_fastest_allowed_velocity_is_taken(app):
 def test_moving_growing_and_downloading_keep_the_velocity_and_an_upload_moves(app):
     gizmo_mode = app.scene.set_edit
     gizmo_mode("move")
-    wait_for(lambda: app.scene._field_key[-1] == "move", what="the move gizmos")
-    gizmo = app.scene.obstacles[0][0]
+    wait_for(lambda: move_gizmo(app) is not None, what="the move gizmo")
+    gizmo = move_gizmo(app)
     gizmo.position = (-40.0, 90.0, TOP)  # 10 m towards +y
     app.scene.drop(0)
     app.editor.select(app.runner.scenario.obstacles[0])
