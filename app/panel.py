@@ -42,8 +42,9 @@ RAYS_HINT = (
     "off: none"
 )
 EDIT_HINT = (
-    "off: obstacles cannot be dragged; move: drag an obstacle by its arrows or square; "
-    "turn: turn it by its ring"
+    "off: obstacles cannot be dragged, moving ones move; move: drag an obstacle (where it is "
+    "at t = 0) by its arrows or square; turn: turn it by its ring; velocity: drag the gizmo at "
+    "its velocity arrow's tip (1 s of travel; a standing obstacle's is at its centre)"
 )
 CAMERA_HINT = (
     "Top view: the whole field from above (for editing); Chase: follow the truck, keeping "
@@ -264,8 +265,8 @@ class Panel:
             download.on_click(self._on(lambda _n, e: actions.download(e.client)))
             undo = gui.add_button(
                 "Undo last edit",
-                hint="Take back the last move, turn, addition "
-                "or deletion (the newest 20, since the field was loaded)",
+                hint="Take back the last move, turn, velocity, resize, "
+                "addition or deletion (the newest 20, since the field was loaded)",
             )
             undo.on_click(self._on(lambda _n, _e: actions.undo()))
             add = gui.add_button("Add obstacle")
