@@ -6,7 +6,6 @@ The crossing field (assets/scenarios/crossing.toml): one 4 x 2 m box, corners (-
 """
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -19,27 +18,11 @@ from app.catalogue import SCENARIOS
 from app.refusal import RefusedError
 from app.scene import tracked_arrows
 from app.server import PlannerApp, with_settings
+from tests.app.test_app_inprocess import wait_for
+from tests.app.test_timeline import steps
 
 CROSSING = SCENARIOS / "crossing.toml"
 TOP = geo.OBSTACLE_HEIGHT + 0.5  # the height of an obstacle's node
-
-
-def wait_for(condition, timeout: float = 30.0, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return
-        time.sleep(0.02)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
-def steps(app, n: int) -> float:
-    """Step ``n`` replanning cycles; the shown time once the paused runner has shown them."""
-    for _ in range(n):
-        cycle = app.runner.view().cycle
-        app.runner.step()
-        wait_for(lambda c=cycle: app.runner.view().cycle > c, 120, "a replan")
-    return app.runner.view().t
 
 
 @pytest.fixture

@@ -13,11 +13,13 @@ from app.timeline import MAX_RECORDS, STATES_EVERY, Baseline, Record, events_of
 from tests.app.test_app_inprocess import wait_for
 
 
-def steps(app, n: int) -> None:
+def steps(app, n: int) -> float:
+    """Step ``n`` replanning cycles; the shown time once the paused runner has shown them."""
     for _ in range(n):
         cycle = app.runner.view().cycle
         app.runner.step()
-        wait_for(lambda c=cycle: app.runner.view().cycle > c, 60, "a replan")
+        wait_for(lambda c=cycle: app.runner.view().cycle > c, 120, "a replan")
+    return app.runner.view().t
 
 
 def test_every_cycle_is_recorded_and_can_be_shown_again(app):
