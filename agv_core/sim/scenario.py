@@ -298,27 +298,32 @@ def _obstacle(source: str, index: int, table: Any) -> Obstacle:
     return obstacle
 
 
+# [planner] settings whose value is one of a few names
+NAMED_SETTINGS: dict[str, tuple[str, ...]] = {
+    "mode": ("variable", "constant"),
+    "budget": BUDGETS,
+    "codegen": CODEGEN_MODES,
+    "solver": SOLVERS,
+    "footprint": FOOTPRINTS,
+}
+
+
+def _one_of(names: tuple[str, ...]) -> str:
+    """'a' or 'b'; 'a', 'b' or 'c'."""
+    quoted = [repr(n) for n in names]
+    return f"{', '.join(quoted[:-1])} or {quoted[-1]}"
+
+
 def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
     if reader is None:
         return ()
     reader.allow(OVERRIDE_KEYS)
     out = []
     for key, value in reader.table.items():
-        if key == "mode":
-            if value not in ("variable", "constant"):
-                raise reader.fail(key, f"must be 'variable' or 'constant', got {value!r}")
-        elif key == "budget":
-            if value not in BUDGETS:
-                raise reader.fail(key, f"must be 'work' or 'wall', got {value!r}")
-        elif key == "codegen":
-            if value not in CODEGEN_MODES:
-                raise reader.fail(key, f"must be 'off', 'on' or 'background', got {value!r}")
-        elif key == "solver":
-            if value not in SOLVERS:
-                raise reader.fail(key, f"must be 'ipopt' or 'fatrop', got {value!r}")
-        elif key == "footprint":
-            if value not in FOOTPRINTS:
-                raise reader.fail(key, f"must be 'point' or 'body', got {value!r}")
+        if key in NAMED_SETTINGS:
+            allowed = NAMED_SETTINGS[key]
+            if value not in allowed:
+                raise reader.fail(key, f"must be {_one_of(allowed)}, got {value!r}")
         elif key in ("warm_start", "warm_start_duals"):
             if not isinstance(value, bool):
                 raise reader.fail(key, f"must be true or false, got {value!r}")
