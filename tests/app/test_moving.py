@@ -38,6 +38,12 @@ def drawn_at(app, x: float, y: float) -> bool:
     return bool(drawn) and np.allclose(drawn[0][0].position, (x, y, TOP), atol=1e-6)
 
 
+def arrow_ends_at(app, i: int, end: tuple[float, float, float]) -> bool:
+    """Obstacle i's velocity arrow ends at `end` (False while the draw thread redraws)."""
+    arrow = app.scene.arrows.get(i)
+    return arrow is not None and np.allclose(arrow.points[0][1], end)
+
+
 def move_gizmo(app):
     """Obstacle 0's move gizmo, once the draw thread has drawn it (None before)."""
     drawn = app.scene.obstacles
@@ -187,10 +193,7 @@ def test_moving_growing_and_downloading_keep_the_velocity_and_an_upload_moves(ap
     uploaded = text.replace("velocity = [5.0, 0.0]", "velocity = [0.0, -2.0]")
     assert app.upload("up.toml", uploaded.encode(), lambda *a: notes.append(a))
     wait_for(lambda: app.runner.scenario.obstacles[0].velocity == (0.0, -2.0), what="the load")
-    wait_for(
-        lambda: np.allclose(app.scene.arrows[0].points[0][1], (0.0, -2.0, 0.0)),
-        what="the uploaded box's arrow",
-    )
+    wait_for(lambda: arrow_ends_at(app, 0, (0.0, -2.0, 0.0)), what="the uploaded box's arrow")
     t = steps(app, 2)
     wait_for(lambda: drawn_at(app, -40.0, 90.0 - 2.0 * t), what="the uploaded box at t")
 
