@@ -1,5 +1,6 @@
 """A moving obstacle in Chromium: the crossing box's scene node moves as the run steps, its
-velocity arrow is drawn, and the velocity mode of Edit field puts a gizmo at the arrow's tip.
+velocity arrow is drawn, the velocity mode of Edit field puts a gizmo at the arrow's tip, and
+dragging that gizmo with the mouse sets the velocity (Undo takes it back).
 
 The box starts with its centroid at (-40, 80) and travels at (5, 0) m/s
 (assets/scenarios/crossing.toml). Every wait is on a condition, never a fixed sleep.
@@ -10,10 +11,10 @@ from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
 from app.catalogue import SCENARIOS
-from app.headless import launch, open_planner
+from app.headless import launch, next_frames, open_planner
 from app.server import PlannerApp
 from tests.browser.test_teaching import choose
-from tests.browser.test_web_planner import GIZMO_SHOWN, wait_for
+from tests.browser.test_web_planner import GIZMO_SHOWN, ON_SCREEN, PROJECT, wait_for
 
 BOX_X = """() => {
   const o = window.__viserMutable.nodeRefFromName['/obstacles/o0'];
@@ -52,3 +53,37 @@ def test_the_crossing_box_moves_with_its_arrow_when_the_run_steps(session):
     page.wait_for_function(f"() => Math.abs(({BOX_X})() + 40.0) < 1e-3", timeout=60000)
     choose(page, "Edit field", "off")
     page.wait_for_function(moved, timeout=60000)
+
+
+def test_dragging_the_arrows_tip_with_the_mouse_sets_the_velocity(session):
+    app, page = session
+    choose(page, "Edit field", "velocity")
+    page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0/tip", timeout=60000)
+    page.set_viewport_size({"width": 1400, "height": 600})  # the field left of the panel
+    page.get_by_role("button", name="Top view").click()
+    page.wait_for_function(ON_SCREEN, arg=["/obstacles/o0/tip"], timeout=60000)
+    next_frames(page, 3)
+    x, y = page.evaluate(PROJECT, ["/obstacles/o0/tip", 4.2, 0.0])  # on its x arrow (scale 6)
+    page.mouse.move(x, y)
+    next_frames(page)
+    page.mouse.down()
+    next_frames(page)
+    for k in range(1, 11):
+        page.mouse.move(x + 4 * k, y)
+        next_frames(page)
+    page.mouse.up()
+    wait_for(
+        lambda: app.runner.scenario.obstacles[0].velocity[0] > 6.0,
+        what="a faster box (the tip dragged towards +x)",
+    )
+    vx, vy = app.runner.scenario.obstacles[0].velocity
+    assert abs(vy) < 0.5 * (vx - 5.0)  # along the dragged axis
+    wait_for(lambda: app.runner.sim.world.velocities == ((vx, vy),), what="the world")
+    page.get_by_role("button", name="Undo last edit").click()
+    wait_for(
+        lambda: app.runner.scenario.obstacles[0].velocity == (5.0, 0.0),
+        what="the velocity undone",
+    )
+    choose(page, "Edit field", "off")
+    page.get_by_role("button", name="Chase").click()
+    page.set_viewport_size({"width": 800, "height": 600})
