@@ -50,6 +50,7 @@ class TrackingSettings:
     gain: float = 0.5  # velocity filter: v += gain (measured - v)
     min_speed: float = 1.0  # slower estimates count as at rest
     min_updates: int = 1  # velocity measurements before a track counts as moving
+    end_updates: int = 2  # as many in a row when the last one came from an uncut end
     max_turn_deg: float = 30.0  # the last min_updates measurements point within this of v
     outline_tol: float = 0.3  # a return this close to the outline seen before lies on it
     max_on_outline: float = 0.8  # a larger share of returns on it: the object stood
@@ -80,53 +81,71 @@ class TrackingSettings:
             )
         if not 0.0 < self.gain <= 1.0:
             raise ValueError(f"TrackingSettings.gain: must be in (0, 1], got {self.gain}")
-        if self.min_updates < 1 or self.occlusion_rays < 0:
-            raise ValueError("TrackingSettings: min_updates >= 1 and occlusion_rays >= 0")
+        if self.min_updates < 1 or self.end_updates < 1 or self.occlusion_rays < 0:
+            raise ValueError(
+                "TrackingSettings: min_updates >= 1, end_updates >= 1 and occlusion_rays >= 0"
+            )
+
+    @property
+    def kept_measurements(self) -> int:
+        """How many of a track's latest measurements ``Track.moving`` may look at."""
+        return max(self.min_updates, self.end_updates)
 
 
 @dataclass(frozen=True, eq=False)
 class Piece:
     """The returns of one object in one scan (world frame).
 
-    ``whole`` is False when an end may be cut off (by a nearer object, or the edge of the field
-    of view): such a piece's centroid does not follow the object, so it measures no velocity.
+    ``ends`` says, for the end at the lowest ray and the end at the highest, whether it is the
+    object's own outline end: False where it may be cut off (by a nearer object, the edge of the
+    field of view, or the range). ``whole`` is True when both are and the piece is no larger
+    than ``max_extent``. A piece that is not whole has a centroid that does not follow the
+    object; an uncut end does.
     """
 
     points: np.ndarray
     centroid: tuple[float, float]
     extent: float
     whole: bool
+    ends: tuple[bool, bool] = (True, True)
 
 
 @dataclass(frozen=True, eq=False)
 class Track:
-    """An object followed over scans; ``velocity`` is None until two whole sightings."""
+    """An object followed over scans; ``velocity`` is None until two whole sightings, or two
+    sightings in a row that show the same end uncut."""
 
     id: int
     t: float  # when last seen
     centroid: tuple[float, float]
     points: np.ndarray
+    ends: tuple[bool, bool] = (False, False)  # which ends of the last sighting were uncut
+    sensor: tuple[float, float] = (0.0, 0.0)  # where the sensor was at the last sighting
     velocity: tuple[float, float] | None = None
     updates: int = 0
     anchor: tuple[float, float] | None = None  # centroid of the last whole sighting
     anchor_t: float = 0.0
     anchor_sensor: tuple[float, float] = (0.0, 0.0)  # where the sensor was then
     anchor_points: np.ndarray | None = None  # and what it saw
-    measured: tuple[tuple[float, float], ...] = ()  # the last min_updates measurements
+    measured: tuple[tuple[float, float], ...] = ()  # the latest (settings.kept_measurements)
     evident: tuple[bool, ...] = ()  # whether each moved more than the view can explain
+    by_end: tuple[bool, ...] = ()  # whether each came from an uncut end (not a whole sighting)
 
     def moving(self, settings: TrackingSettings) -> bool:
-        """Whether the track counts as moving: at least ``min_updates`` measurements, a
-        filtered speed of at least ``min_speed``, and each of the last ``min_updates``
-        measurements evident (``_evident``) and within ``max_turn_deg`` of the filtered
-        direction (the jumps of a standing object's centroid as the view changes are not)."""
-        if self.velocity is None or self.updates < settings.min_updates:
+        """Whether the track counts as moving: at least n measurements, a filtered speed of at
+        least ``min_speed``, and each of the last n measurements evident (``_evident``) and
+        within ``max_turn_deg`` of the filtered direction (the jumps of a standing object's
+        centroid as the view changes are not); n is ``min_updates``, or ``end_updates`` when
+        the last measurement came from an uncut end (a new face, or a face at grazing
+        incidence cut into pieces, can make such an end jump once)."""
+        n = settings.end_updates if self.by_end[-1:] == (True,) else settings.min_updates
+        if self.velocity is None or self.updates < n or len(self.measured) < n:
             return False
         speed = math.hypot(*self.velocity)
-        if speed < settings.min_speed or not all(self.evident[-settings.min_updates :]):
+        if speed < settings.min_speed or not all(self.evident[-n:]):
             return False
         cos_max = math.cos(math.radians(settings.max_turn_deg))
-        for mx, my in self.measured[-settings.min_updates :]:
+        for mx, my in self.measured[-n:]:
             m = math.hypot(mx, my)
             if m == 0.0 or (mx * self.velocity[0] + my * self.velocity[1]) / (m * speed) < cos_max:
                 return False
@@ -168,9 +187,9 @@ def pieces(sensed: Scan, settings: TrackingSettings | None = None) -> tuple[Piec
     """The scan's returns cut into pieces where consecutive returns lie more than ``gap`` apart.
 
     Rays without a return between two returns do not cut (a dropped return leaves the object
-    whole). A piece at an end of a field of view narrower than a full circle, with an end
-    within ``gap`` of the range, or next to a nearer return, is not whole; nor is one larger
-    than ``max_extent``.
+    whole). An end at the edge of a field of view narrower than a full circle, within ``gap`` of
+    the range, or next to a nearer return, is cut; a piece with a cut end is not whole, nor is
+    one larger than ``max_extent``.
     """
     settings = settings or TrackingSettings()
     rays = np.flatnonzero(sensed.hit)
@@ -189,14 +208,14 @@ def pieces(sensed: Scan, settings: TrackingSettings | None = None) -> tuple[Piec
         extent = float(np.hypot(*(hi - lo)))
         k = settings.occlusion_rays
         beyond = sensed.params.range - settings.gap  # the object may go on out of range
-        cut = (
-            (not full and (first == 0 or last == len(ranges) - 1))
-            or max(ranges[first], ranges[last]) > beyond
-            or _hidden(ranges, hit, first, -1, k)
-            or _hidden(ranges, hit, last, +1, k)
-        )
-        whole = not cut and extent <= settings.max_extent
-        out.append(Piece(xy.copy(), _centroid(xy), extent, whole))
+        ends = (
+            not ((not full and first == 0) or ranges[first] > beyond
+                 or _hidden(ranges, hit, first, -1, k)),
+            not ((not full and last == len(ranges) - 1) or ranges[last] > beyond
+                 or _hidden(ranges, hit, last, +1, k)),
+        )  # fmt: skip
+        whole = all(ends) and extent <= settings.max_extent
+        out.append(Piece(xy.copy(), _centroid(xy), extent, whole, ends))
     return tuple(out)
 
 
@@ -241,36 +260,74 @@ def _on_outline(points: np.ndarray, before: np.ndarray, tol: float) -> float:
     return float(np.mean(shapely.distance(shapely.points(points), outline) <= tol))
 
 
-def _evident(
-    track: Track, piece: Piece, sensed: Scan, shift: tuple[float, float], s: TrackingSettings
-) -> bool:
-    """Whether a displacement of the centroid shows motion: larger than ``_view_shift``, and
-    with fewer than ``max_on_outline`` of the returns on the outline seen before (a standing
-    object's faces seen both times lie where they lay, whatever its centroid did)."""
-    if math.hypot(*shift) <= _view_shift(piece, track.anchor_sensor, sensed):
+END_RETURNS = 3  # returns a piece needs before its uncut end measures motion
+
+
+@dataclass(frozen=True)
+class _Measurement:
+    """A displacement of the object between two sightings ``dt`` apart, with the sensor's
+    place and the returns of the earlier one (what ``_evident`` compares with)."""
+
+    shift: tuple[float, float]
+    dt: float
+    sensor_before: tuple[float, float]
+    points_before: np.ndarray
+    by_end: bool  # of an uncut end, not of the centroid between whole sightings
+
+
+def _evident(m: _Measurement, piece: Piece, sensed: Scan, s: TrackingSettings) -> bool:
+    """Whether a displacement shows motion: larger than ``_view_shift``, with fewer than
+    ``max_on_outline`` of the returns on the outline seen before, and fewer than that of the
+    returns seen before on the outline seen now (a standing object's faces seen both times lie
+    where they lay, whatever its centroid or its seen ends did, also when a face appears or
+    disappears)."""
+    if math.hypot(*m.shift) <= _view_shift(piece, m.sensor_before, sensed):
         return False
     tol = s.outline_tol + 2.0 * sensed.params.noise_std
-    return _on_outline(piece.points, track.anchor_points, tol) < s.max_on_outline
+    on = max(_on_outline(piece.points, m.points_before, tol),
+             _on_outline(m.points_before, piece.points, tol))  # fmt: skip
+    return on < s.max_on_outline
+
+
+def _measurement(track: Track, piece: Piece, t: float) -> _Measurement | None:
+    """The object's displacement since an earlier sighting: of the centroid since the last
+    whole sighting when this one is whole too, else of an end that this sighting and the one
+    before both show uncut (the end at the lowest ray first); None without either."""
+    if piece.whole and track.anchor is not None and t > track.anchor_t:
+        shift = (piece.centroid[0] - track.anchor[0], piece.centroid[1] - track.anchor[1])
+        dt = t - track.anchor_t
+        return _Measurement(shift, dt, track.anchor_sensor, track.anchor_points, by_end=False)
+    if t <= track.t:
+        return None
+    if min(len(piece.points), len(track.points)) < END_RETURNS:
+        return None  # a short piece's uncut end lies where the cut one does
+    for side, end in ((0, 0), (1, -1)):
+        if piece.ends[side] and track.ends[side]:
+            now, before = piece.points[end], track.points[end]
+            shift = (float(now[0] - before[0]), float(now[1] - before[1]))
+            return _Measurement(shift, t - track.t, track.sensor, track.points, by_end=True)
+    return None
 
 
 def _updated(
     track: Track, piece: Piece, t: float, sensed: Scan, settings: TrackingSettings
 ) -> Track:
-    """``track`` seen again as ``piece`` at time t in ``sensed``: a whole sighting after an
-    earlier whole one measures the velocity as the centroid's displacement over the time
-    between them; the measurement is evident if the displacement exceeds ``_view_shift``."""
-    seen = replace(track, t=t, centroid=piece.centroid, points=piece.points)
-    if not piece.whole:
-        return seen
+    """``track`` seen again as ``piece`` at time t in ``sensed``: a displacement
+    (``_measurement``) over the time it took is a velocity measurement, evident if it exceeds
+    what the view can explain (``_evident``); a whole sighting becomes the next anchor."""
     here = (sensed.x, sensed.y)
-    if track.anchor is None or t <= track.anchor_t:
-        return replace(
+    seen = replace(
+        track, t=t, centroid=piece.centroid, points=piece.points, ends=piece.ends, sensor=here
+    )
+    if piece.whole:
+        seen = replace(
             seen, anchor=piece.centroid, anchor_t=t, anchor_sensor=here, anchor_points=piece.points
         )
-    dt = t - track.anchor_t
-    shift = (piece.centroid[0] - track.anchor[0], piece.centroid[1] - track.anchor[1])
-    m = (shift[0] / dt, shift[1] / dt)
-    evident = _evident(track, piece, sensed, shift, settings)
+    found = _measurement(track, piece, t)
+    if found is None:
+        return seen
+    m = (found.shift[0] / found.dt, found.shift[1] / found.dt)
+    evident = _evident(found, piece, sensed, settings)
     if track.velocity is None:
         v = m
     else:
@@ -280,12 +337,9 @@ def _updated(
         seen,
         velocity=v,
         updates=track.updates + 1,
-        measured=(*track.measured, m)[-settings.min_updates :],
-        evident=(*track.evident, evident)[-settings.min_updates :],
-        anchor=piece.centroid,
-        anchor_t=t,
-        anchor_sensor=here,
-        anchor_points=piece.points,
+        measured=(*track.measured, m)[-settings.kept_measurements :],
+        evident=(*track.evident, evident)[-settings.kept_measurements :],
+        by_end=(*track.by_end, found.by_end)[-settings.kept_measurements :],
     )
 
 
@@ -318,9 +372,10 @@ class Tracker:
         claimed = set(matched.values())
         for j, piece in enumerate(found):
             if j not in claimed:
+                here = (sensed.x, sensed.y)
                 anchor = piece.centroid if piece.whole else None
-                seen.append(Track(self._next_id, t, piece.centroid, piece.points, anchor=anchor,
-                                  anchor_t=t, anchor_sensor=(sensed.x, sensed.y),
+                seen.append(Track(self._next_id, t, piece.centroid, piece.points, piece.ends,
+                                  here, anchor=anchor, anchor_t=t, anchor_sensor=here,
                                   anchor_points=piece.points if piece.whole else None))  # fmt: skip
                 self._next_id += 1
         self.tracks = tuple(seen + kept)

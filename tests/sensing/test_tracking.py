@@ -1,5 +1,6 @@
 """Tracking moving objects between scans and the scan shortened to where they will be."""
 
+import itertools
 import math
 
 import numpy as np
@@ -106,18 +107,64 @@ def test_a_standing_box_seen_from_one_place_is_at_rest():
     assert not track.moving(TrackingSettings())
 
 
-def test_a_piece_hidden_at_one_end_measures_no_velocity():
-    """A box behind a nearer one that hides its right end: the seen part's centroid would move
-    with the view, not with the box, so the track gets no velocity from it."""
-    nearer = box((-1.5, 20.0), 3.0, 1.0)  # seen from 90 to 98.7 deg
+NEARER = box((-1.5, 20.0), 3.0, 1.0)  # seen from 90 to 98.7 deg: hides what lies behind it
+
+
+def spacing_bound(r: float, params: LidarParams | None = None) -> float:
+    """How far off a velocity measured from one end over DT can be [m/s]: the end falls up to
+    one ray spacing r eps short of the object's corner in each of the two sightings."""
+    params = params or LidarParams()
+    return 2.0 * r * math.radians(params.resolution_deg) / DT
+
+
+def test_a_piece_hidden_at_one_end_measures_the_velocity_by_its_uncut_end():
+    """A box behind a nearer one that hides its right end: the seen part's centroid moves with
+    the view, not with the box, but its left end is the box's own corner (97.3-105.7 deg at
+    t = 0), which moves with the box."""
     tracker = Tracker()
-    far_box = lambda t: box((-8.0 + 2.0 * t, 40.0), 6.0, 2.0)  # noqa: E731  (97.3-105.7 deg at 0)
+    far_box = lambda t: box((-8.0 + 2.0 * t, 40.0), 6.0, 2.0)  # noqa: E731
     for t in (0.0, DT, 2 * DT):
-        seen = tracker.update(scan(SENSOR, [nearer, far_box(t)]), t)
-    hidden = [p for p in pieces(scan(SENSOR, [nearer, far_box(2 * DT)])) if p.centroid[1] > 30.0]
-    assert len(hidden) == 1 and not hidden[0].whole
+        seen = tracker.update(scan(SENSOR, [NEARER, far_box(t)]), t)
+    hidden = [p for p in pieces(scan(SENSOR, [NEARER, far_box(2 * DT)])) if p.centroid[1] > 30.0]
+    assert len(hidden) == 1 and not hidden[0].whole and hidden[0].ends == (False, True)
     (far,) = [track for track in seen if track.centroid[1] > 30.0]
-    assert far.velocity is None
+    error = math.hypot(far.velocity[0] - 2.0, far.velocity[1])
+    assert error <= spacing_bound(math.hypot(11.0, 39.0))  # the left corner, farthest at t = 0
+
+
+def test_an_oncoming_box_behind_a_nearer_one_counts_as_moving():
+    """A 6 x 2 m box comes at the sensor at 8 m/s from 60 m, its right part hidden by the
+    nearer box all along (as an oncoming car behind a parked one, 96-101 deg at t = 0): its
+    uncut left end moves 4 m a scan."""
+    tracker = Tracker()
+    oncoming = lambda t: box((-9.0, 60.0 - 8.0 * t), 6.0, 2.0)  # noqa: E731
+    for t in (0.0, DT, 2 * DT):
+        found = [p for p in pieces(scan(SENSOR, [NEARER, oncoming(t)])) if p.centroid[1] > 30.0]
+        assert len(found) == 1 and found[0].ends == (False, True)
+        seen = tracker.update(scan(SENSOR, [NEARER, oncoming(t)]), t)
+    (far,) = [track for track in seen if track.centroid[1] > 30.0]
+    error = math.hypot(far.velocity[0], far.velocity[1] + 8.0)
+    assert error <= spacing_bound(math.hypot(12.0, 59.0))  # its left corner at t = 0
+    assert far.moving(TrackingSettings())
+
+
+def test_a_standing_box_behind_a_nearer_one_stays_at_rest_as_the_truck_drives_on():
+    """Driving on at 10 m/s, the nearer box hides more and more of a standing 12 x 2 m one: the
+    seen part's centroid slides 0.9 m, then 1.6 m along it (2-3 m/s), but its uncut left end
+    is the box's corner, which stays within a ray spacing: no speed, no motion."""
+    standing = box((-8.0, 50.0), 12.0, 2.0)
+    settings = TrackingSettings()
+    tracker = Tracker(settings)
+    centroids = []
+    for k in range(3):
+        t = k * DT
+        sensed = scan((0.0, 10.0 * t, math.pi / 2), [NEARER, standing])
+        (far,) = [track for track in tracker.update(sensed, t) if track.centroid[1] > 30.0]
+        assert not far.moving(settings)
+        centroids.append(far.centroid[0])
+    assert min(abs(a - b) for a, b in itertools.pairwise(centroids)) / DT > 1.5
+    assert far.updates == 2
+    assert math.hypot(*far.velocity) <= spacing_bound(math.hypot(14.0, 49.0))
 
 
 def test_the_predicted_scan_shortens_the_way_ahead_to_where_the_crossing_box_will_be():
