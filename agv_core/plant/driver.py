@@ -99,9 +99,8 @@ class Driver:
             return PlantInputs(steer=float(delta_f), throttle=0.0, brake=1.0)
         error = U_ref - state.u
         g = self.gains
-        self._integral = float(
-            np.clip(self._integral + g.k_i * error * dt, -g.integral_limit, g.integral_limit)
-        )
+        integral = self._integral + g.k_i * error * dt
+        self._integral = min(max(integral, -g.integral_limit), g.integral_limit)
         a_cmd = a_ff + g.k_p * error + self._integral
         throttle, brake = self.pedals(a_cmd, state.u)
         return PlantInputs(steer=float(delta_f), throttle=throttle, brake=brake)

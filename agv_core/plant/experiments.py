@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agv_core.plant.driver import Driver
+from agv_core.plant.model import IDX, N_STATE
 from agv_core.plant.plant import Plant, PlantInputs, PlantState
 
 
@@ -51,18 +52,23 @@ def run(
         rows.append(state)
         if stop is not None and stop(state):
             break
+    x = np.array([s.x for s in rows]).reshape(len(rows), N_STATE)
+
+    def column(name: str) -> np.ndarray:
+        return x[:, IDX[name]].copy()
+
     return Record(
         t=np.array([s.t for s in rows]),
-        u=np.array([s.u for s in rows]),
-        v=np.array([s.v for s in rows]),
-        r=np.array([s.r for s in rows]),
+        u=column("u"),
+        v=column("v"),
+        r=column("r"),
         a_x=np.array([s.a_x for s in rows]),
         a_y=np.array([s.a_y for s in rows]),
         F_z=np.array([s.F_z for s in rows]),
         F_z_min=np.array([s.F_z_min for s in rows]),
-        delta=np.array([s.delta for s in rows]),
-        roll=np.array([s.phi for s in rows]),
-        x=np.array([s.x for s in rows]),
+        delta=column("delta"),
+        roll=column("phi"),
+        x=x,
     )
 
 

@@ -1,7 +1,9 @@
 """The 14-DoF plant: integrates the CasADi model with fixed-step RK4 and shifts gears.
 
 One call of the step function advances ``PlantParams.control_period`` (20 ms by default: twenty
-1 ms RK4 steps); Python only runs between calls, for the shift schedule and bookkeeping. With
+1 ms RK4 steps); Python only runs between calls, for the shift schedule and bookkeeping. The call
+reads and writes preallocated arrays in place (``InPlaceCall``, CasADi's ``Function.buffer``):
+the same evaluation as ``step(x, u, n_total)``, without converting its inputs and outputs. With
 ``codegen = "on"`` the step function is generated C, compiled once into the per-user cache
 (``agv_core.codegen``) and loaded on later runs; it computes the same numbers as the
 interpreted one, bit for bit. "background" loads a library already in the cache and never
@@ -11,6 +13,7 @@ compiles (the web app, which must start at once).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -19,9 +22,11 @@ import numpy as np
 from agv_core.codegen import Codegen, Libraries
 from agv_core.plant.model import (
     IDX,
+    INPUT_NAMES,
     N_STATE,
     OUT,
     RPM,
+    STATE_NAMES,
     folded_step_function,
     geometry,
     step_function,
@@ -65,11 +70,6 @@ class PlantState:
     engine_torque: float
     front_offset: float  # CG to front axle [m]
 
-    def __getattr__(self, name: str) -> float:
-        if name in IDX:
-            return float(self.x[IDX[name]])
-        raise AttributeError(name)
-
     @property
     def front_x(self) -> float:
         """x of the front axle centre, the planning point (paper Fig. 5)."""
@@ -101,6 +101,37 @@ class PlantState:
         return min(self.F_z_min) <= 0.0
 
 
+def _state_component(name: str) -> property:
+    index = IDX[name]
+    return property(lambda self: self.x.item(index), doc=f"``{name}`` of the state vector.")
+
+
+for _name in STATE_NAMES:  # state.u, state.psi, ...: one property per state, as a float
+    setattr(PlantState, _name, _state_component(_name))
+
+
+class InPlaceCall:
+    """``function`` evaluated on caller-owned arrays: each call reads ``inputs`` and overwrites
+    ``outputs`` (CasADi's ``Function.buffer``: no conversion, no allocation). It runs the
+    evaluation a plain call runs, so it gives the same numbers bit for bit."""
+
+    def __init__(
+        self, function: ca.Function, inputs: Sequence[np.ndarray], outputs: Sequence[np.ndarray]
+    ) -> None:
+        self.arrays = (*inputs, *outputs)  # the buffer points into them: keep them alive
+        self._buffer, self._evaluate = function.buffer()
+        for i, array in enumerate(inputs):
+            self._buffer.set_arg(i, memoryview(array))
+        for i, array in enumerate(outputs):
+            self._buffer.set_res(i, memoryview(array))
+        self.name = function.name()
+
+    def __call__(self) -> None:
+        self._evaluate()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"{self.name}: evaluation failed (code {self._buffer.ret()})")
+
+
 class Plant:
     """The 14-DoF truck. ``step`` advances one control period with inputs held."""
 
@@ -118,6 +149,15 @@ class Plant:
         if not self.compiled:
             self._step = step_function(self.params)
         self._geometry = geometry(self.params)
+        self._x = np.zeros(N_STATE)  # the state; the step reads it in place, so never rebound
+        self._u = np.zeros(len(INPUT_NAMES))
+        self._n = np.zeros(1)
+        self._x_next = np.zeros(N_STATE)
+        self._fz_min = np.zeros(4)
+        self._outputs = np.zeros(len(OUT))
+        self._call = InPlaceCall(
+            self._step, (self._x, self._u, self._n), (self._x_next, self._fz_min, self._outputs)
+        )
         self.reset(0.0, 0.0, 0.0, 0.0)
 
     def reset(self, front_x: float, front_y: float, psi: float, speed: float) -> PlantState:
@@ -133,7 +173,8 @@ class Plant:
         if speed < 0:
             raise ValueError(f"Plant.reset: speed must be >= 0, got {speed!r}")
         p = self.params
-        x = np.zeros(N_STATE)
+        x = self._x
+        x[:] = 0.0
         x[IDX["X"]] = front_x - p.vehicle.L_f * math.cos(psi)
         x[IDX["Y"]] = front_y - p.vehicle.L_f * math.sin(psi)
         x[IDX["psi"]] = psi
@@ -143,11 +184,10 @@ class Plant:
         self._gear = self._gear_for(speed, 0)
         wheel = speed / p.tire.radius
         x[IDX["omega_e"]] = max(p.powertrain.idle_rpm * RPM, self._n_total() * wheel / 0.95)
-        self._x = x
         self._t = 0.0
-        outputs = np.zeros(len(OUT))
-        outputs[:4] = self._geometry.F_z0
-        self._state = self._snapshot(self._geometry.F_z0, outputs)
+        outputs = [0.0] * len(OUT)
+        outputs[:4] = self._geometry.F_z0.tolist()
+        self._state = self._snapshot(x.copy(), outputs[:4], outputs)
         return self._state
 
     @property
@@ -156,15 +196,17 @@ class Plant:
 
     def step(self, inputs: PlantInputs) -> PlantState:
         """Advance one control period (``params.control_period`` seconds)."""
-        x_next, fz_min, outputs = self._step(
-            self._x, [inputs.steer, inputs.throttle, inputs.brake], self._n_total()
-        )
-        self._x = np.asarray(x_next).ravel()
-        if not np.all(np.isfinite(self._x)):
+        u = self._u
+        u[0], u[1], u[2] = inputs.steer, inputs.throttle, inputs.brake
+        self._n[0] = self._n_total()
+        self._call()
+        x = self._x_next.copy()
+        self._x[:] = x
+        if not np.isfinite(x).all():
             raise FloatingPointError(f"plant state is no longer finite at t = {self._t:.3f} s")
         self._t += self.params.control_period
-        self._gear = self._gear_for(self._x[IDX["u"]], self._gear)
-        self._state = self._snapshot(np.asarray(fz_min).ravel(), np.asarray(outputs).ravel())
+        self._gear = self._gear_for(x.item(IDX["u"]), self._gear)
+        self._state = self._snapshot(x, self._fz_min.tolist(), self._outputs.tolist())
         return self._state
 
     def run(self, inputs: PlantInputs, duration: float) -> PlantState:
@@ -186,18 +228,19 @@ class Plant:
             gear -= 1
         return gear
 
-    def _snapshot(self, fz_min: np.ndarray, outputs: np.ndarray) -> PlantState:
-        x = self._x.copy()
+    def _snapshot(self, x: np.ndarray, fz_min: list, outputs: list) -> PlantState:
+        """The state after a step from ``x`` (a copy the plant hands over) and the step's
+        smallest loads and outputs as lists of floats."""
         x.flags.writeable = False
         return PlantState(
             t=self._t,
             x=x,
-            F_z=tuple(float(f) for f in outputs[:4]),
-            F_z_min=tuple(float(f) for f in fz_min),
-            a_x=float(outputs[OUT["a_x"]]),
-            a_y=float(outputs[OUT["a_y"]]),
+            F_z=tuple(outputs[:4]),
+            F_z_min=tuple(fz_min),
+            a_x=outputs[OUT["a_x"]],
+            a_y=outputs[OUT["a_y"]],
             gear=self._gear,
-            engine_torque=float(outputs[OUT["engine_torque"]]),
+            engine_torque=outputs[OUT["engine_torque"]],
             front_offset=self.params.vehicle.L_f,
             overturn_angle=self.params.suspension.body_stop,
         )
