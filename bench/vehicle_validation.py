@@ -4,7 +4,8 @@
 
 What is measured and how: see ``agv_core/plant/validation.py``. Targets: top speed
 28-33 m/s; each K within 20 % of the paper; Fz error <= 0.10; envelope error <= 0.20;
-plant_wall_per_sim_s <= 0.02.
+plant_wall_per_sim_s <= 0.02 (``plant_cpu_per_sim_s``: the same run's CPU time, without the
+time spent waiting for a core on a loaded machine).
 """
 
 from __future__ import annotations

@@ -202,10 +202,11 @@ class Plant:
         self._call()
         x = self._x_next.copy()
         self._x[:] = x
-        if not np.isfinite(x).all():
+        components = x.tolist()
+        if not all(map(math.isfinite, components)):
             raise FloatingPointError(f"plant state is no longer finite at t = {self._t:.3f} s")
         self._t += self.params.control_period
-        self._gear = self._gear_for(x.item(IDX["u"]), self._gear)
+        self._gear = self._gear_for(components[IDX["u"]], self._gear)
         self._state = self._snapshot(x, self._fz_min.tolist(), self._outputs.tolist())
         return self._state
 

@@ -6,7 +6,8 @@
   a line through the origin (K_zx, paper 806 N/(m/s^2)).
 - Figs. 8-9: lateral load transfer from sinusoidal steering with a slowly varying speed (K_zyf,
   K_zyr, paper 675 and 1076), and the error of the rear-left load predicted by Eq. (17).
-- Speed: wall-clock seconds per simulated second of the plant.
+- Speed: wall-clock and CPU seconds per simulated second of the plant (60 s of the Fig. 9
+  manoeuvre).
 """
 
 from __future__ import annotations
@@ -83,10 +84,13 @@ def lateral_transfer(plant: Plant, vehicle: VehicleParams) -> tuple[float, float
     return kzyf, kzyr, rel_rms, float(np.max(np.abs(a_y)))
 
 
-def wall_per_sim_second(plant: Plant, sim_seconds: float = 60.0) -> float:
-    start = time.perf_counter()
+def time_per_sim_second(plant: Plant, sim_seconds: float = 60.0) -> tuple[float, float]:
+    """(wall, CPU) seconds per simulated second of the Fig. 9 manoeuvre. The CPU time is this
+    thread's (``time.thread_time``): on a loaded machine the time spent waiting for a core
+    counts in the wall time only."""
+    wall, cpu = time.perf_counter(), time.thread_time()
     ex.sine_steer(plant, duration=sim_seconds)
-    return (time.perf_counter() - start) / sim_seconds
+    return (time.perf_counter() - wall) / sim_seconds, (time.thread_time() - cpu) / sim_seconds
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,7 @@ def validate(plant: Plant | None = None) -> ValidationReport:
     envelope_err, envelope_rows = envelope_error(plant, vehicle)
     kzx = longitudinal_transfer(plant, vehicle)
     kzyf, kzyr, rel_rms, a_y_peak = lateral_transfer(plant, vehicle)
+    wall, cpu = time_per_sim_second(plant)
     figures = {
         "top_speed_mps": top,
         "kzx": kzx,
@@ -128,6 +133,7 @@ def validate(plant: Plant | None = None) -> ValidationReport:
         "kzyr": kzyr,
         "fz_rl_pred_rel_rms": rel_rms,
         "accel_envelope_max_rel_err": envelope_err,
-        "plant_wall_per_sim_s": wall_per_sim_second(plant),
+        "plant_wall_per_sim_s": wall,
+        "plant_cpu_per_sim_s": cpu,
     }
     return ValidationReport(figures, envelope_rows, a_y_peak)
