@@ -58,7 +58,8 @@ class PlantInputs:
 
 @dataclass(frozen=True)
 class PlantState:
-    """A snapshot of the plant after a step (safe to hand to other threads)."""
+    """A snapshot of the plant after a step (safe to hand to other threads). Each state of
+    ``model.STATE_NAMES`` reads as a float attribute: ``state.u``, ``state.psi``, ..."""
 
     t: float
     x: np.ndarray  # the full state vector, read-only, order of model.STATE_NAMES
