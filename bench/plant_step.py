@@ -13,6 +13,8 @@ leaves out the time spent waiting for a core on a loaded machine):
 
 - ``C arithmetic``: the compiled library's own entry point (``plant_step_folded``) called
   through ctypes on preallocated arg/res/iw/w arrays: the floor of any call from Python;
+- ``C, math functions stubbed``: the same C with sin, cos, atan and tanh defined as a
+  multiplication (other numbers; compiled into a temporary folder): what the rest costs;
 - ``compiled, buffer``: the call ``Plant`` makes (``InPlaceCall``, CasADi's ``Function.buffer``);
 - ``compiled, plain call``: ``step(x, u, n_total)`` and its three outputs as numpy arrays;
 - ``interpreted, ...``: the same two calls of the unrolled SX step (``codegen = "off"``);
@@ -29,7 +31,10 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
+import os
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -44,6 +49,10 @@ from agv_core.plant import experiments as ex
 from agv_core.plant.model import N_STATE, OUT, folded_step_function
 from agv_core.plant.plant import Plant, PlantInputs
 
+MATH_STUBS = "".join(
+    f"#define {name}(a) ((a) * {factor})\n"
+    for name, factor in (("sin", 0.999), ("cos", 0.998), ("atan", 0.997), ("tanh", 0.996))
+)
 Periods = tuple[np.ndarray, np.ndarray, np.ndarray]  # x (k, N_STATE), u (k, 3), n_total (k, 1)
 
 
@@ -70,9 +79,9 @@ def _outputs(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.zeros((k, N_STATE)), np.zeros((k, 4)), np.zeros((k, len(OUT)))
 
 
-def c_entry_point(plant: Plant, periods: Periods) -> tuple[Callable, tuple]:
-    """The compiled step's C function, one preallocated arg/res array per period: no copy."""
-    path = Libraries().path_of_function(folded_step_function(plant.params))
+def c_entry_point(plant: Plant, periods: Periods, path: Path) -> tuple[Callable, tuple]:
+    """The step's C function in the library at ``path``, one preallocated arg/res array per
+    period: no copy."""
     library = ctypes.CDLL(str(path))
     name = plant._step.name()
     sizes = [ctypes.c_longlong() for _ in range(4)]  # casadi_int: long long
@@ -101,6 +110,24 @@ def c_entry_point(plant: Plant, periods: Periods) -> tuple[Callable, tuple]:
 
     run.keep = (library, iw, w, calls, periods, outputs)  # type: ignore[attr-defined]
     return run, outputs
+
+
+def stubbed_math_library(plant: Plant, folder: Path) -> Path:
+    """The step's C with sin, cos, atan and tanh defined as multiplications, compiled with the
+    cache's compiler and flags: wrong numbers, for the share of those functions in the
+    arithmetic."""
+    libraries = Libraries()
+    if not libraries.available:
+        raise SystemExit("no C compiler for the stubbed-math library")
+    generator = ca.CodeGenerator("plant_stubbed_math", {"with_header": False})
+    generator.add(folded_step_function(plant.params))
+    source = Path(generator.generate(str(folder) + os.sep))
+    include = "#include <math.h>\n"
+    source.write_text(source.read_text().replace(include, include + MATH_STUBS, 1))
+    library = folder / "plant_stubbed_math.so"
+    command = [str(libraries.compiler), *libraries.flags, str(source), "-o", str(library), "-lm"]
+    subprocess.run(command, check=True, capture_output=True)
+    return library
 
 
 def plain_call(step: ca.Function, periods: Periods) -> tuple[Callable, tuple]:
@@ -146,7 +173,7 @@ def bench_period(plant: Plant, periods: int) -> Callable:
     return run
 
 
-def parts(periods: int) -> dict[str, tuple[Callable, int]]:
+def parts(periods: int, folder: Path) -> dict[str, tuple[Callable, int]]:
     """Every part, with the number of periods one run of it computes."""
     compiled = Plant(codegen="on")
     if not compiled.compiled:
@@ -155,7 +182,9 @@ def parts(periods: int) -> dict[str, tuple[Callable, int]]:
     replay = record_periods(compiled, periods)
     k = len(replay[0])
     runs = {
-        "C arithmetic (ctypes)": c_entry_point(compiled, replay),
+        "C arithmetic (ctypes)": c_entry_point(
+            compiled, replay, Libraries().path_of_function(folded_step_function(compiled.params))
+        ),
         "compiled, buffer": buffer_call(compiled._step, replay),
         "compiled, plain call": plain_call(compiled._step, replay),
         "interpreted, buffer": buffer_call(interpreted._step, replay),
@@ -168,6 +197,8 @@ def parts(periods: int) -> dict[str, tuple[Callable, int]]:
         if not all(np.array_equal(a, b) for a, b in zip(outputs, reference, strict=True)):
             raise SystemExit(f"{name} computed other numbers than the C arithmetic")
     table = {name: (run, k) for name, (run, _) in runs.items()}
+    stubbed, _ = c_entry_point(compiled, replay, stubbed_math_library(compiled, folder))
+    table["C, math functions stubbed"] = (stubbed, k)
     table["bench period, compiled"] = (bench_period(compiled, periods), periods)
     table["bench period, interpreted"] = (bench_period(interpreted, periods), periods)
     return table
@@ -175,15 +206,18 @@ def parts(periods: int) -> dict[str, tuple[Callable, int]]:
 
 def measure(rounds: int, periods: int) -> dict[str, dict[str, float]]:
     """Per part: median, p95 and max over the rounds of the mean ms per period."""
-    table = parts(periods)
-    wall: dict[str, list[float]] = {name: [] for name in table}
-    cpu: dict[str, list[float]] = {name: [] for name in table}
-    for _ in range(rounds):
-        for name, (run, k) in table.items():
-            start, start_cpu = time.perf_counter(), time.thread_time()
-            run()
-            wall[name].append((time.perf_counter() - start) / k * 1e3)
-            cpu[name].append((time.thread_time() - start_cpu) / k * 1e3)
+    wall: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as folder:  # the stubbed library, loaded until the end
+        table = parts(periods, Path(folder))
+        for name in table:
+            wall[name], cpu[name] = [], []
+        for _ in range(rounds):
+            for name, (run, k) in table.items():
+                start, start_cpu = time.perf_counter(), time.thread_time()
+                run()
+                wall[name].append((time.perf_counter() - start) / k * 1e3)
+                cpu[name].append((time.thread_time() - start_cpu) / k * 1e3)
     for samples in (wall, cpu):
         samples["Python per period"] = list(
             np.subtract(samples["bench period, compiled"], samples["C arithmetic (ctypes)"])
