@@ -11,10 +11,10 @@ from playwright.sync_api import sync_playwright
 
 from agv_core.sim.scenario import load
 from app.catalogue import SCENARIOS
-from app.headless import launch, next_frames, open_planner
+from app.headless import launch, open_planner
 from app.server import PlannerApp
 from tests.browser.test_teaching import choose
-from tests.browser.test_web_planner import GIZMO_SHOWN, ON_SCREEN, PROJECT, wait_for
+from tests.browser.test_web_planner import GIZMO_SHOWN, drag_x_arrow, wait_for
 
 BOX_X = """() => {
   const o = window.__viserMutable.nodeRefFromName['/obstacles/o0'];
@@ -59,19 +59,7 @@ def test_dragging_the_arrows_tip_with_the_mouse_sets_the_velocity(session):
     app, page = session
     choose(page, "Edit field", "velocity")
     page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0/tip", timeout=60000)
-    page.set_viewport_size({"width": 1400, "height": 600})  # the field left of the panel
-    page.get_by_role("button", name="Top view").click()
-    page.wait_for_function(ON_SCREEN, arg=["/obstacles/o0/tip"], timeout=60000)
-    next_frames(page, 3)
-    x, y = page.evaluate(PROJECT, ["/obstacles/o0/tip", 4.2, 0.0])  # on its x arrow (scale 6)
-    page.mouse.move(x, y)
-    next_frames(page)
-    page.mouse.down()
-    next_frames(page)
-    for k in range(1, 11):
-        page.mouse.move(x + 4 * k, y)
-        next_frames(page)
-    page.mouse.up()
+    drag_x_arrow(page, "/obstacles/o0/tip", 4.2)  # on its x arrow (scale 6)
     wait_for(
         lambda: app.runner.scenario.obstacles[0].velocity[0] > 6.0,
         what="a faster box (the tip dragged towards +x)",

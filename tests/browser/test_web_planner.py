@@ -153,16 +153,14 @@ def test_a_slider_moved_with_the_keyboard_changes_the_planner(session):
     )
 
 
-def test_an_obstacle_dragged_with_the_mouse_moves_in_the_world(session):
-    app, page, _ = session
-    before = app.runner.sim.world.obstacles[0].centroid
-    app.panel.edit.value = "move"  # gizmos only in the Edit field mode
-    page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
+def drag_x_arrow(page, node: str, along: float) -> None:
+    """In Top view, drag the gizmo ``node`` by its x arrow (grabbed ``along`` metres from its
+    centre) 40 px to the right, a frame between mouse events, as a user does."""
     page.set_viewport_size({"width": 1400, "height": 600})  # the field left of the panel
     page.get_by_role("button", name="Top view").click()  # as a user edits a field
-    page.wait_for_function(ON_SCREEN, arg=["/obstacles/o0"], timeout=60000)
+    page.wait_for_function(ON_SCREEN, arg=[node], timeout=60000)
     next_frames(page, 3)
-    x, y = page.evaluate(PROJECT, ["/obstacles/o0", 7.0, 0.0])  # on the x arrow (scale 10)
+    x, y = page.evaluate(PROJECT, [node, along, 0.0])
     page.mouse.move(x, y)
     next_frames(page)
     page.mouse.down()
@@ -171,6 +169,14 @@ def test_an_obstacle_dragged_with_the_mouse_moves_in_the_world(session):
         page.mouse.move(x + 4 * k, y)
         next_frames(page)
     page.mouse.up()
+
+
+def test_an_obstacle_dragged_with_the_mouse_moves_in_the_world(session):
+    app, page, _ = session
+    before = app.runner.sim.world.obstacles[0].centroid
+    app.panel.edit.value = "move"  # gizmos only in the Edit field mode
+    page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
+    drag_x_arrow(page, "/obstacles/o0", 7.0)  # on the x arrow (scale 10)
     wait_for(
         lambda: app.runner.sim.world.obstacles[0].centroid.x > before.x + 1.0,
         what="the obstacle to move right",
