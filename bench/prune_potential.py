@@ -178,15 +178,19 @@ def print_result(result: dict) -> None:
     print("|---" * 9 + "|")
     for bound, label in BOUNDS.items():
         b = result[bound]
-        print(f"{label}: usable J < LB {b['violations']} times; J - LB p50 / p95 "
-              + " / ".join(f"{g:.3f}" for g in b["gap_p50_p95"]))
+        print(
+            f"{label}: usable J < LB {b['violations']} times; J - LB p50 / p95 "
+            + " / ".join(f"{g:.3f}" for g in b["gap_p50_p95"])
+        )
         for key, r in b.items():
             if not isinstance(r, dict):
                 continue
             after = " / ".join(f"{v:.0f}" for v in r["step_iterations_after_p95_max"])
-            print(f"| {label} | {key} | {r['steps']} | {r['cold_solves']} | "
-                  f"{r['cold_solves_pruned']} | {r['cold_iterations']} | "
-                  f"{r['cold_iterations_pruned']} | {r['share_pruned']:.2f} | {after} |")
+            print(
+                f"| {label} | {key} | {r['steps']} | {r['cold_solves']} | "
+                f"{r['cold_solves_pruned']} | {r['cold_iterations']} | "
+                f"{r['cold_iterations_pruned']} | {r['share_pruned']:.2f} | {after} |"
+            )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -52,6 +52,7 @@ from agv_core.planning import (
     union_test,
 )
 from agv_core.planning.footprint import FOOTPRINTS
+from agv_core.planning.plan import PRUNED
 from agv_core.planning.settings import SOLVERS, default_ipopt_options
 from agv_core.regions import process
 from agv_core.sensing.lidar import LidarParams, ObstacleSet, Scan, scan
@@ -222,6 +223,8 @@ def summarise(plans: list[Plan]) -> dict:
     ocps = [c for p in plans for c in p.candidates if c.initial_guess != "none"]
     times = [c.solve_time_s for c in ocps]
     iters = [c.iterations for c in ocps]
+    step_iters = [sum(c.iterations for c in p.candidates) for p in plans]
+    cold = [sum(c.iterations > 0 and not c.warm_started for c in p.candidates) for p in plans]
     return {
         "steps": len(plans),
         "ocps": len(ocps),
@@ -243,6 +246,13 @@ def summarise(plans: list[Plan]) -> dict:
         "iterations": int(sum(iters)),
         "fallbacks": sum(p.is_fallback for p in plans),
         "guesses": {k: sum(c.initial_guess == k for c in ocps) for k in GUESSES},
+        "pruned": sum(c.status == PRUNED for p in plans for c in p.candidates),
+        "step_iter_p95": percentile(step_iters, 95),
+        "step_iter_max": max(step_iters),
+        "cold_solves_p50": percentile(cold, 50),
+        "cold_solves_p95": percentile(cold, 95),
+        "cold_solves_max": max(cold),
+        "cold_solves_mean": float(np.mean(cold)),
         "statuses": sorted({c.status for c in ocps}),
     }
 
@@ -259,6 +269,11 @@ def print_table(title: str, summary: dict) -> None:
     print(f"{'solver iterations':24s}" + "".join(f"{v:10.0f}" for v in row))
     shares = f"converged share {summary['converged_share']:.3f}, usable share "
     print(shares + f"{summary['usable_share']:.3f}, {summary['ms_per_iteration']:.2f} ms/iteration")
+    print(f"iterations per step p95 / max {summary['step_iter_p95']:.0f} / "
+          f"{summary['step_iter_max']}; cold solves per step p50 / p95 / max "
+          f"{summary['cold_solves_p50']:.0f} / {summary['cold_solves_p95']:.0f} / "
+          f"{summary['cold_solves_max']} (mean {summary['cold_solves_mean']:.2f}); "
+          f"pruned {summary['pruned']}")  # fmt: skip
 
 
 def settings_from(args: argparse.Namespace) -> PlannerSettings:
@@ -285,6 +300,8 @@ def settings_from(args: argparse.Namespace) -> PlannerSettings:
         codegen=args.codegen,
         solver=args.solver,
         footprint=args.footprint,
+        prune=args.prune == "on",
+        prune_round=args.prune_round,
     )
 
 
@@ -330,6 +347,15 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
         choices=FOOTPRINTS,
         default=d.footprint,
         help="what the sub-regions keep: the front axle point or the body's circles",
+    )
+    parser.add_argument(
+        "--prune",
+        choices=("off", "on"),
+        default="on" if d.prune else "off",
+        help="skip candidates whose lower bound on J is above a solved one's J",
+    )
+    parser.add_argument(
+        "--prune-round", type=int, default=d.prune_round, help="candidates per pruning round"
     )
     parser.add_argument(
         "--budget",

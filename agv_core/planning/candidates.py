@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from agv_core.planning.bound import Reach, lower_bound, step_reach
 from agv_core.planning.budget import StepBudget, solve_work, step_budget
 from agv_core.planning.executor import (
     SKIPPED,
@@ -33,7 +34,7 @@ from agv_core.planning.ocp import (
     OCPParameters,
     OCPShape,
 )
-from agv_core.planning.plan import Candidate, Goal, PlanningState
+from agv_core.planning.plan import PRUNED, Candidate, Goal, PlanningState
 from agv_core.planning.settings import PlannerSettings, horizon_floor, ipopt_dict
 from agv_core.planning.solution import CollocatedSolution, sample
 from agv_core.planning.solver_cache import SolverCache, SolverKey
@@ -84,7 +85,8 @@ class Step:
     ``xi0`` is the Eq. (3) state and ``goal`` the goal's position, both in the frame translated
     to ``origin`` (the truck's position); ``T_p_min`` the horizon floor (Eq. 13);
     ``stop_decel`` the largest deceleration of the envelope (Eq. 9, 25), which the truck may
-    use a share of to stop before a closed sub-region's far lines.
+    use a share of to stop before a closed sub-region's far lines; ``reach`` how far from the
+    start a plan can end by each time (pruning only, ``bound.step_reach``).
     """
 
     settings: PlannerSettings
@@ -99,6 +101,7 @@ class Step:
     stop_decel: float
     warm: WarmStarts
     budget: StepBudget = field(compare=False)
+    reach: Reach | None = field(default=None, compare=False)
 
 
 def new_step(
@@ -111,7 +114,7 @@ def new_step(
     warm: WarmStarts,
 ) -> Step:
     """The step from ``state``: the initial speed raised to ``U_floor``, the horizon floor at
-    that speed, a fresh budget."""
+    that speed, a fresh budget (and, with pruning, the reach)."""
     s = settings
     origin = (state.x, state.y)
     xi0 = state.xi0(origin, s.mode == "constant")
@@ -129,6 +132,7 @@ def new_step(
         stop_decel=stop_decel,
         warm=warm,
         budget=step_budget(s.budget, s.step_time_cap),
+        reach=step_reach(s, vehicle, xi0) if s.prune else None,
     )
 
 
@@ -236,29 +240,87 @@ def _solve_all(
     posed = [
         _posed(step, seq, stop, solvers, cold) for seq, stop in zip(sequences, closed, strict=True)
     ]
-    jobs = [p[0] for p in posed if p is not None]
-    results = iter(solvers.executor.run(jobs, step.budget))
+    kept = [(label, p) for label, p in zip(labels, posed, strict=True) if p is not None]
+    jobs = [p[0] for _, p in kept]
+    if step.settings.prune:
+        scored = _solve_pruned(step, kept, solvers)
+    else:
+        results = solvers.executor.run(jobs, step.budget)
+        scored = [
+            (score(step, label, p[1], r), r.built)
+            for (label, p), r in zip(kept, results, strict=True)
+        ]
+    scored_it = iter(scored)
     out, built = [], 0
     for label, p in zip(labels, posed, strict=True):
         if p is None:
             out.append(_unposable(label))
         else:
-            result = next(results)
-            built += result.built
-            out.append(score(step, label, p[1], result))
+            candidate, n_built = next(scored_it)
+            built += n_built
+            out.append(candidate)
     return tuple(out), built
+
+
+def solve_order(posed: Sequence[tuple[SolveJob, Posed]]) -> list[int]:
+    """The order of the pruning comparator: the warm-started continuation of the executed plan
+    first, then by ascending lower bound (ties by position)."""
+    return sorted(
+        range(len(posed)), key=lambda i: (not posed[i][0].key.warm, posed[i][1].lower_bound, i)
+    )
+
+
+def _solve_pruned(
+    step: Step, kept: list[tuple[tuple[int, ...], tuple[SolveJob, Posed]]], solvers: Solvers
+) -> list[tuple[Candidate, int]]:
+    """Solve in ``solve_order``, ``prune_round`` jobs at a time under the step's budget; before
+    each round, every candidate whose lower bound is above the lowest cost of a usable
+    candidate solved so far is pruned (``PRUNED``). The rounds do not depend on the executor,
+    so neither does the plan."""
+    posed = [p for _, p in kept]
+    remaining, size = solve_order(posed), step.settings.prune_round
+    out: list[tuple[Candidate, int] | None] = [None] * len(kept)
+    best = math.inf
+    while remaining:
+        batch, remaining = remaining[:size], remaining[size:]
+        results = solvers.executor.run([posed[i][0] for i in batch], step.budget)
+        for i, result in zip(batch, results, strict=True):
+            candidate = score(step, kept[i][0], posed[i][1], result)
+            out[i] = (candidate, result.built)
+            if candidate.success:
+                best = min(best, candidate.cost)
+        for i in [i for i in remaining if posed[i][1].lower_bound > best]:
+            out[i] = (_pruned(kept[i][0], posed[i][1].lower_bound), 0)
+        remaining = [i for i in remaining if not posed[i][1].lower_bound > best]
+    return [c for c in out if c is not None]
+
+
+def _pruned(label: tuple[int, ...], bound: float) -> Candidate:
+    return Candidate(
+        sequence=label,
+        status=PRUNED,
+        success=False,
+        cost=math.inf,
+        solve_time_s=0.0,
+        iterations=0,
+        trajectory=None,
+        lower_bound=bound,
+    )
 
 
 # ----- one candidate: pose, solve (by the executor), score -----
 @dataclass(frozen=True)
 class Posed:
-    """What scoring a candidate's solve needs: its OCP, the kind of its initial guess and the
-    bounds of its constraint rows."""
+    """What scoring a candidate's solve needs: its OCP, the kind of its initial guess, the
+    bounds of its constraint rows, (pruning only) its lower bound on J and whether IPOPT is
+    warm-started."""
 
     ocp: MultiPhaseOCP
     guess: str
     lbg: np.ndarray
     ubg: np.ndarray
+    lower_bound: float = math.nan
+    warm: bool = False
 
 
 def _posed(
@@ -334,7 +396,19 @@ def pose(
     args = {"x0": ocp.pack(nodes), "p": params.vector(), **bounds}
     if warm:
         args.update(lam_x0=guess.source.lam_x, lam_g0=guess.source.lam_g)
-    posed = Posed(ocp=ocp, guess=guess.kind, lbg=bounds["lbg"], ubg=bounds["ubg"])
+    bound = math.nan
+    if step.reach is not None:
+        bound = lower_bound(
+            s, step.xi0, step.goal, step.T_p_min, rows[-1], step.reach, offsets[0] if offsets else 0
+        )
+    posed = Posed(
+        ocp=ocp,
+        guess=guess.kind,
+        lbg=bounds["lbg"],
+        ubg=bounds["ubg"],
+        lower_bound=bound,
+        warm=warm,
+    )
     return SolveJob(key, args), posed
 
 
@@ -397,6 +471,8 @@ def score(step: Step, label: tuple[int, ...], posed: Posed, result: SolveResult)
             trajectory=None,
             initial_guess=posed.guess,
             work_s=work,
+            lower_bound=posed.lower_bound,
+            warm_started=posed.warm,
         )
     nodes = ocp.unpack(result.x, step.xi0)
     solution = CollocatedSolution(
@@ -422,4 +498,6 @@ def score(step: Step, label: tuple[int, ...], posed: Posed, result: SolveResult)
         converged=converged,
         solution=solution,
         work_s=work,
+        lower_bound=posed.lower_bound,
+        warm_started=posed.warm,
     )

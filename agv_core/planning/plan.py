@@ -7,6 +7,7 @@ from dataclasses import KW_ONLY, dataclass, field
 
 import numpy as np
 
+PRUNED = "Pruned_Lower_Bound"  # not solved: its bound on J is above a usable candidate's J
 TRAJECTORY_FIELDS = ("x", "y", "psi", "U", "V", "r", "delta_f", "a_x")
 
 
@@ -163,6 +164,10 @@ class Candidate:
     ``max_violation``: largest sub-region slack at a node [m]; ``initial_guess``: "shifted"
     (previous solution of this shape, primal and dual warm start), "rephased" (previous solution
     re-cut into the new phases, primal only), "polyline" (cold) or "none" (not solved).
+    ``warm_started``: solved with IPOPT's warm start (the continuation of the executed plan).
+    ``lower_bound``: with pruning on, the bound on J it was ordered and pruned by
+    (``agv_core.planning.bound``); NaN without. A pruned candidate has the status
+    ``PRUNED`` and was not solved.
     """
 
     sequence: tuple[int, ...]
@@ -177,6 +182,8 @@ class Candidate:
     converged: bool = False
     solution: object | None = field(default=None, repr=False, compare=False)
     work_s: float = 0.0
+    lower_bound: float = float("nan")
+    warm_started: bool = False
 
 
 @dataclass(frozen=True)

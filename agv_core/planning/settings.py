@@ -94,7 +94,7 @@ def default_warm_options() -> dict[str, object]:
 
 INTEGER_FIELDS = (
     "intervals", "degree", "coarse_intervals", "coarse_degree", "max_lines", "samples",
-    "max_total_nodes", "max_phases", "body_circles",
+    "max_total_nodes", "max_phases", "body_circles", "prune_round",
 )  # fmt: skip
 
 
@@ -138,6 +138,11 @@ class PlannerSettings:
       and the previous multipliers);
       ``guess_tolerance``: a previous solution is used only if it leaves the new sub-regions by
       at most this [m].
+    - ``prune``: skip the solve of a candidate whose lower bound on J (``agv_core.planning.
+      bound``) is above the cost of a usable candidate already solved: the continuation of the
+      executed plan is solved first, then the others by ascending bound, ``prune_round`` at a
+      time, the bound checked between rounds (the plan depends on ``prune_round``, never on
+      the number of workers; docs/planner.md, "Pruning").
     - ``codegen``: how IPOPT evaluates the NLP's functions (``agv_core.codegen``):
       "off" interpreted; "on" compiled C, each shape's library compiled before the run starts
       (``Planner.warm_up``) or before its first solve, and cached on disk; "background" the
@@ -191,6 +196,8 @@ class PlannerSettings:
     warm_start: bool = True
     guess_tolerance: float = 1.0
     warm_start_duals: bool = True
+    prune: bool = False
+    prune_round: int = 1
     samples: int = 101
     weights: Weights = field(default_factory=Weights)
     ipopt: tuple[tuple[str, object], ...] = tuple(default_ipopt_options().items())

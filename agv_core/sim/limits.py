@@ -62,6 +62,7 @@ INTEGER_LIMITS = {
     "samples": LIMITS.samples,
     "max_sequences": LIMITS.sequences,
     "body_circles": LIMITS.body_circles,
+    "prune_round": LIMITS.sequences,
 }
 
 # [planner] times and the limit that bounds each [s]

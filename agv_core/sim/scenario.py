@@ -324,7 +324,7 @@ def _planner(reader: _Reader | None) -> tuple[tuple[str, Any], ...]:
             allowed = NAMED_SETTINGS[key]
             if value not in allowed:
                 raise reader.fail(key, f"must be {_one_of(allowed)}, got {value!r}")
-        elif key in ("warm_start", "warm_start_duals"):
+        elif key in ("warm_start", "warm_start_duals", "prune"):
             if not isinstance(value, bool):
                 raise reader.fail(key, f"must be true or false, got {value!r}")
         elif key in INTEGER_LIMITS:
