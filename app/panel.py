@@ -19,6 +19,7 @@ import viser
 import viser.uplot
 from viser._messages import GuiSliderMark
 
+from agv_core.planning.plan import PRUNED
 from agv_core.planning.settings import PlannerSettings
 from app import style
 from app.camera import CAMERA_MODES
@@ -576,6 +577,8 @@ def candidates_table(view: View) -> str:
     for i, c in enumerate(plan.candidates):
         mark = "**chosen**" if i == plan.chosen else ("ok" if c.success else "failed")
         cost = f"{c.cost:.4g}" if np.isfinite(c.cost) else "-"
+        if c.status == PRUNED:  # not solved: its bound on J is above the chosen J
+            mark, cost = "pruned", f">= {c.lower_bound:.4g} (bound)"
         rows.append(
             f"| {mark} | {'-'.join(map(str, c.sequence))} | {c.status} | {cost} | "
             f"{c.iterations} | {c.solve_time_s * 1e3:.0f} ms |"

@@ -196,7 +196,7 @@ class PlannerSettings:
     warm_start: bool = True
     guess_tolerance: float = 1.0
     warm_start_duals: bool = True
-    prune: bool = False
+    prune: bool = True
     prune_round: int = 1
     samples: int = 101
     weights: Weights = field(default_factory=Weights)
