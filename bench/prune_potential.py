@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -195,7 +195,8 @@ def print_result(result: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
-    planner = Planner(settings_from(args), VEHICLE, symbolic=args.symbolic)
+    settings = replace(settings_from(args), prune=False)  # the drive solves every candidate
+    planner = Planner(settings, VEHICLE, symbolic=args.symbolic)
     recorder = Recorder(planner)
     planner.warm_up()
     names = list(FIELDS) if args.field == "all" else [args.field]

@@ -27,6 +27,7 @@ from tests.planning.conftest import NORTH, TEST_SETTINGS, corridor_north, l_shap
 VEHICLE = VehicleParams()
 GOAL = Goal(0.0, 300.0, approach_deg=90.0)
 PRUNE = replace(TEST_SETTINGS, prune=True)
+NO_PRUNING = replace(TEST_SETTINGS, prune=False)
 ALL_AT_ONCE = replace(PRUNE, prune_round=10)  # one round: every candidate solved and bounded
 
 
@@ -155,7 +156,7 @@ def sequences_at(state: PlanningState) -> list[list[ConvexRegion]]:
 
 
 def test_pruning_chooses_what_solving_every_candidate_chooses(cache):
-    on, off = drive(Planner(PRUNE, cache=cache), 4), drive(Planner(TEST_SETTINGS, cache=cache), 4)
+    on, off = drive(Planner(PRUNE, cache=cache), 4), drive(Planner(NO_PRUNING, cache=cache), 4)
     assert sum(c.status == PRUNED for p in on for c in p.candidates) >= 4
     for a, b in zip(on, off, strict=True):
         assert a.best.sequence == b.best.sequence
