@@ -114,8 +114,9 @@ def main() -> None:
         counts = (
             f"{np.median(tally.sightings):.0f} / {max(tally.sightings)}" if tally.sightings else "-"
         )
-        print(f"| {name} | {tally.scans} | {quantiles(tally.measured)} | {tally.false_moving} "
-              f"| {tally.seen_twice} | {tally.found} | {counts} | {quantiles(tally.errors)} |")  # fmt: skip
+        cells = (name, tally.scans, quantiles(tally.measured), tally.false_moving,
+                 tally.seen_twice, tally.found, counts, quantiles(tally.errors))  # fmt: skip
+        print("| " + " | ".join(str(c) for c in cells) + " |")
 
 
 if __name__ == "__main__":
