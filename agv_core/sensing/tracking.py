@@ -119,8 +119,6 @@ class Track:
     t: float  # when last seen
     centroid: tuple[float, float]
     points: np.ndarray
-    ends: tuple[bool, bool] = (False, False)  # which ends of the last sighting were uncut
-    sensor: tuple[float, float] = (0.0, 0.0)  # where the sensor was at the last sighting
     velocity: tuple[float, float] | None = None
     updates: int = 0
     anchor: tuple[float, float] | None = None  # centroid of the last whole sighting
@@ -130,6 +128,8 @@ class Track:
     measured: tuple[tuple[float, float], ...] = ()  # the latest (settings.kept_measurements)
     evident: tuple[bool, ...] = ()  # whether each moved more than the view can explain
     by_end: tuple[bool, ...] = ()  # whether each came from an uncut end (not a whole sighting)
+    ends: tuple[bool, bool] = (False, False)  # which ends of the last sighting were uncut
+    sensor: tuple[float, float] = (0.0, 0.0)  # where the sensor was at the last sighting
 
     def moving(self, settings: TrackingSettings) -> bool:
         """Whether the track counts as moving: at least n measurements, a filtered speed of at
@@ -374,9 +374,10 @@ class Tracker:
             if j not in claimed:
                 here = (sensed.x, sensed.y)
                 anchor = piece.centroid if piece.whole else None
-                seen.append(Track(self._next_id, t, piece.centroid, piece.points, piece.ends,
-                                  here, anchor=anchor, anchor_t=t, anchor_sensor=here,
-                                  anchor_points=piece.points if piece.whole else None))  # fmt: skip
+                seen.append(Track(self._next_id, t, piece.centroid, piece.points, anchor=anchor,
+                                  anchor_t=t, anchor_sensor=here,
+                                  anchor_points=piece.points if piece.whole else None,
+                                  ends=piece.ends, sensor=here))  # fmt: skip
                 self._next_id += 1
         self.tracks = tuple(seen + kept)
         return tuple(seen)
