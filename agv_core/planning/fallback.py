@@ -1,22 +1,36 @@
 """What the vehicle does when no candidate succeeds: the previous plan's rest, or braking.
 
-In order: the rest of the previous plan if it was an OCP solution and stays in the new safe
-region (the next replan may well succeed); else braking along the previous plan's path if that
-stays in the region with the rear tires loaded (the truck keeps steering where the last good
-plan steered, e.g. through a gap); else braking with the wheel straightened, as hard as the rear
-tires allow (Eq. 23): in a turn at speed, braking unloads the inner rear tire and full braking
-can lift it off where gentler braking does not.
+First the rest of the previous plan if it was an OCP solution and stays in the new safe region
+(the next replan may well succeed). Else a braking plan, the best of these, simulated on the
+planning model (Eq. 14) and judged against the step's safe region (``room.exit_time``: the
+front axle point and, with the body footprint, the body circles):
+
+1. braking along the previous plan's path (the truck keeps steering where the last good plan
+   steered, e.g. through a gap);
+2. braking with the wheel straightened, as hard as the rear tires allow (Eq. 23): in a turn at
+   speed, braking unloads the inner rear tire and full braking can lift it off where gentler
+   braking does not;
+3. braking along each chain of sub-regions of the room (``room.chain_polyline``), at full and
+   at ``PATH_BRAKING`` of a_x,min: the truck follows the corridor round a bend while it brakes.
+
+Of those whose rear tires stay loaded (the straight one always counts) the one that stays in
+the safe region longest is taken, the first in this order of equal ones: a plan that never
+leaves it is kept as before, and the corridor is followed only where both others leave it.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterator
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
+from agv_core.planning.footprint import body_circles
 from agv_core.planning.halfplanes import SafeRegionTest
 from agv_core.planning.plan import Candidate, Plan, PlanningState, Trajectory
+from agv_core.planning.room import BrakingRoom, chain_polyline, exit_time
 from agv_core.planning.settings import PlannerSettings
 from agv_core.planning.solution import commands_from, trajectory_from_states
 from agv_core.vehicle.envelope import a_x_min
@@ -40,6 +54,8 @@ STEER_GAIN = 2.0  # [1/s]: steering-angle error to steering rate, clipped to s_m
 LOOKAHEAD, LOOKAHEAD_TIME = 6.0, 1.0  # [m], [s]: pure-pursuit lookahead max(6 m, 1 s U)
 PATH_BRAKING = 0.6  # share of a_x,min along a path: hard braking in a turn unloads the rear
 LIFT_OFF_SHARE = 0.8  # braking moves load off the rear axle: steer to 80 % of a_y,max at most
+CHAIN_SHARES = (1.0, PATH_BRAKING)  # of a_x,min along a chain of sub-regions, in this order
+MAX_CHAINS = 6  # chains of the room tried at most, in their order
 
 
 def _braking_controls(
@@ -65,10 +81,10 @@ def braking_time(
     return min(settings.T_p_max, state.U_carry / a_min + a_min / p.J_max + 1.0)
 
 
-def _distance(path: Trajectory) -> np.ndarray:
-    """Distance travelled along a sampled trajectory at its sample times."""
-    speed = np.hypot(np.diff(path.x), np.diff(path.y))
-    return np.concatenate(([0.0], np.cumsum(speed)))
+def _distance(points: np.ndarray) -> np.ndarray:
+    """Distance along the polyline of (n, 2) ``points`` at each point."""
+    step = np.hypot(*np.diff(points, axis=0).T)
+    return np.concatenate(([0.0], np.cumsum(step)))
 
 
 def _pursuit(xi: np.ndarray, along: tuple, travelled: float, p: VehicleParams) -> float:
@@ -104,7 +120,7 @@ def braking_trajectory(
     p: VehicleParams,
     duration: float,
     dt: float = 0.02,
-    path: Trajectory | None = None,
+    path: np.ndarray | None = None,
     share: float | None = None,
 ) -> Trajectory:
     """Braking at ``share`` of a_x,min along the planning model (Eq. 14), world frame, RK4 at
@@ -112,13 +128,14 @@ def braking_trajectory(
 
     Starts from the Eq. (3) state (carried U, a_x, delta_f). Once U is down to U_STOPPED the
     truck is at rest: the plan stays where it is at U_min (the driver brakes to a stop). With a
-    ``path`` (the previous plan's rest) the wheel steers after it by pure pursuit, so the
-    truck brakes along that path; without one, or past its end, the wheel straightens. The
+    ``path`` ((n, 2) world points: the previous plan's rest, a chain's polyline) the wheel
+    steers after it by pure pursuit, so the truck brakes along that path; without one, or past
+    its end, the wheel straightens. The
     share is 1 (full braking) by default, PATH_BRAKING along a path.
     """
     if share is None:
         share = 1.0 if path is None else PATH_BRAKING
-    along = None if path is None else (_distance(path), path.x, path.y)
+    along = None if path is None else (_distance(path), path[:, 0], path[:, 1])
     travelled = 0.0
     xi = np.array(
         [
@@ -176,6 +193,42 @@ def straight_braking(
     return max(tried, key=rear_load)  # the first of the most loaded
 
 
+def _loaded(trajectory: Trajectory, p: VehicleParams) -> bool:
+    return rear_load(trajectory) >= p.F_z_threshold
+
+
+def braking_options(
+    previous: Plan | None,
+    state: PlanningState,
+    elapsed: float,
+    room: BrakingRoom,
+    goal: tuple[float, float],
+    p: VehicleParams,
+    settings: PlannerSettings,
+) -> Iterator[tuple[str, Trajectory]]:
+    """The braking plans of the module docstring, in its order, each with what it does; of
+    the ones that steer after a path, only those whose rear tires stay loaded (Eq. 23). Made
+    one by one as asked for (a chain's polyline that another chain gave already is skipped)."""
+    if previous is not None and previous.trajectory.T_p > elapsed:
+        rest = previous.trajectory.after(elapsed)
+        duration = braking_time(state, p, settings, PATH_BRAKING)
+        along = braking_trajectory(state, p, duration, path=np.column_stack((rest.x, rest.y)))
+        if _loaded(along, p):
+            yield "braking along the previous plan's path", along
+    yield "braking straight", straight_braking(state, p, settings)
+    seen: list[np.ndarray] = []
+    for k, chain in enumerate(room.chains[:MAX_CHAINS]):
+        path = chain_polyline(chain, (state.x, state.y), state.psi, goal, settings.R_lidar)
+        if any(np.array_equal(path, other) for other in seen):
+            continue
+        seen.append(path)
+        for share in CHAIN_SHARES:
+            duration = braking_time(state, p, settings, share)
+            along = braking_trajectory(state, p, duration, path=path, share=share)
+            if _loaded(along, p):
+                yield f"braking along chain {k} of the safe region", along
+
+
 def fallback_plan(
     candidates: tuple[Candidate, ...],
     previous: Plan | None,
@@ -184,26 +237,49 @@ def fallback_plan(
     safe: SafeRegionTest,
     p: VehicleParams,
     settings: PlannerSettings,
+    room: BrakingRoom | None = None,
+    goal: tuple[float, float] | None = None,
 ) -> Plan:
     """The plan when no candidate succeeded, ``elapsed`` seconds after the ``previous`` one:
-    its rest, else braking along its path, else braking straight (in this order, see above)."""
+    its rest if it stays in ``safe``, else the braking option (``braking_options``) that stays
+    longest in ``room`` (default: the region ``safe`` alone, no chain), the first of equal
+    ones: the first that never leaves it, if one does (the options after it are not made).
+
+    ``goal`` is where the chains' polylines end nearest (default: straight ahead).
+    """
     t_exec = settings.t_exec
     if previous is not None and not previous.is_fallback:
         rest = reusable_rest(previous.trajectory, elapsed, t_exec, safe)
         if rest is not None:
             reason = "no candidate succeeded: reusing the rest of the previous plan"
             return _fallback(candidates, rest, t_exec, reason)
-    if previous is not None and previous.trajectory.T_p > elapsed:
-        path = previous.trajectory.after(elapsed)
-        duration = braking_time(state, p, settings, PATH_BRAKING)
-        along = braking_trajectory(state, p, duration, path=path)
-        loaded = rear_load(along) >= p.F_z_threshold
-        if loaded and bool(np.all(safe(along.x, along.y))):
-            reason = "no candidate succeeded: braking along the previous plan's path"
-            return _fallback(candidates, along, t_exec, reason)
-    braking = straight_braking(state, p, settings)
-    reason = "no candidate succeeded and the previous plan leaves the safe region: braking"
-    return _fallback(candidates, braking, t_exec, reason)
+    if goal is None:
+        reach = 2.0 * settings.R_lidar
+        goal = (state.x + reach * np.cos(state.psi), state.y + reach * np.sin(state.psi))
+    offsets = body_circles(p, settings.body_circles).offsets if settings.footprint == "body" else ()
+    best: tuple[float, str, Trajectory] | None = None
+    for what, trajectory in braking_options(
+        previous, state, elapsed, room or BrakingRoom(()), goal, p, settings
+    ):
+        if room is None:
+            leaves = _exit_time_in(safe, trajectory)
+        else:
+            leaves = exit_time(trajectory, room, offsets)
+        if best is None or leaves > best[0]:
+            best = (leaves, what, trajectory)
+        if math.isinf(leaves):
+            break
+    leaves, what, trajectory = best
+    reason = f"no candidate succeeded: {what}"
+    if not math.isinf(leaves):
+        reason += f" (out of the safe region at {leaves:.2f} s)"
+    return _fallback(candidates, trajectory, t_exec, reason)
+
+
+def _exit_time_in(safe: SafeRegionTest, trajectory: Trajectory) -> float:
+    """When the front axle point first leaves the region ``safe`` (+inf if it never does)."""
+    out = np.flatnonzero(~np.asarray(safe(trajectory.x, trajectory.y), dtype=bool))
+    return float(trajectory.t[out[0]]) if len(out) else math.inf
 
 
 def _fallback(

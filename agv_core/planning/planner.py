@@ -3,7 +3,7 @@
 ``Planner.plan`` solves the multi-phase OCP (Eq. 1-13, cost Eq. 26-31) for every candidate
 sub-region sequence, warm-started from the previous step's solutions, executes the cheapest
 success, and never raises on a failed solve: with no success it reuses the rest of the previous
-plan if that stays in the new safe region, else it brakes.
+plan if that stays in the new safe region, else it brakes (``fallback.py``).
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from agv_core.planning.fallback import fallback_plan
 from agv_core.planning.halfplanes import HalfPlaneRegion, SafeRegionTest, union_test
 from agv_core.planning.ocp import OCPShape
 from agv_core.planning.plan import Candidate, Goal, Plan, PlanningState
+from agv_core.planning.room import BrakingRoom
 from agv_core.planning.settings import PlannerSettings
 from agv_core.planning.solution import CollocatedSolution, exact_commands
 from agv_core.planning.solver_cache import SolverCache
@@ -120,6 +121,7 @@ class Planner:
         labels: Sequence[tuple[int, ...]] | None = None,
         elapsed: float | None = None,
         closed: Sequence[bool] | None = None,
+        room: BrakingRoom | None = None,
     ) -> Plan:
         """Solve every sequence, compare, and return the plan to execute (never raises on a solve).
 
@@ -128,7 +130,9 @@ class Planner:
         ``safe_region`` decides whether the previous plan's rest may be reused (default: the
         union of the given sub-regions). ``closed`` marks the sequences whose last sub-region is
         closed by a seen obstacle (default: none): in variable-speed mode their plan must end
-        where the truck can still brake to rest before its far lines (``far_lines``).
+        where the truck can still brake to rest before its far lines (``far_lines``). ``room``
+        is where a braking fallback may go (default: the sequences' sub-regions, each sequence
+        a chain to follow, ``room.BrakingRoom.of_sequences``).
         """
         start = self.clock()
         step = self._step(state, goal, self.settings.t_exec if elapsed is None else elapsed)
@@ -144,9 +148,11 @@ class Planner:
             safe = safe_region or union_test(
                 [r for seq in sequences for r in seq], step.settings.max_region_violation
             )
+            room = room or BrakingRoom.of_sequences(sequences)
             plan = fallback_plan(
-                candidates, self.previous, state, step.elapsed, safe, self.vehicle, step.settings
-            )
+                candidates, self.previous, state, step.elapsed, safe, self.vehicle, step.settings,
+                room, (goal.x, goal.y),
+            )  # fmt: skip
         else:
             plan = self._execute(candidates, chosen)
         work = sum(c.work_s for c in candidates)

@@ -24,9 +24,11 @@ from typing import Literal
 
 import numpy as np
 
+from agv_core.planning.fallback import MAX_CHAINS
 from agv_core.planning.halfplanes import union_test
 from agv_core.planning.plan import Goal, Plan, PlanningState
 from agv_core.planning.planner import Planner
+from agv_core.planning.room import BrakingRoom
 from agv_core.planning.settings import Mode, PlannerSettings
 from agv_core.planning.solver_cache import SolverCache
 from agv_core.plant.background import compile_plant_in_background
@@ -110,6 +112,25 @@ def with_pocket(region: SafeRegion, goal: tuple[float, float], cap: int) -> Safe
     score = direction_score(subs[pocket].centroid - sensor, toward)
     sequences = (RegionSequence(paths[pocket], score), *region.sequences)
     return replace(region, sequences=sequences[:cap])
+
+
+def braking_room(region: SafeRegion, cap: int = MAX_CHAINS) -> BrakingRoom:
+    """Where a braking fallback may go: all of the region's sub-regions and, as chains to
+    follow, the sequences, then the fewest-phase paths to the sub-regions that reach farthest
+    from the sensor (``cap`` chains in all, none twice): with no sequence, or none the truck
+    can still brake along, it follows the free corridor as far as the scan sees it."""
+    subs = region.sub_regions
+    chains = [seq.indices for seq in region.sequences]
+    if region.first is not None:
+        sensor = np.array(region.sensor[:2])
+        paths = shortest_paths([sub.neighbours for sub in subs], region.first)
+        reach = {i: float(np.max(np.hypot(*(subs[i].vertices - sensor).T))) for i in paths}
+        for i in sorted(paths, key=lambda i: (-reach[i], i)):
+            if len(chains) >= cap:
+                break
+            if paths[i] not in chains:
+                chains.append(paths[i])
+    return BrakingRoom.of(subs, [[subs[i] for i in chain] for chain in chains[:cap]])
 
 
 def shared_cache(vehicle: VehicleParams) -> SolverCache:
@@ -344,8 +365,9 @@ class Simulation:
         # With no way on (no feasible opening) the rest of the previous plan leads nowhere: brake.
         safe = union_test(region.sub_regions) if sequences else _nowhere
         return self.planner.plan(
-            initial, sequences, self.goal, safe_region=safe, labels=labels, closed=closed
-        )
+            initial, sequences, self.goal, safe_region=safe, labels=labels, closed=closed,
+            room=braking_room(region),
+        )  # fmt: skip
 
     def _execute(self, plan: Plan, on_step: Callable[[PlantState], None] | None) -> None:
         t0 = self.t

@@ -1,0 +1,123 @@
+"""Where a braking fallback may go: the step's safe region and the chains of sub-regions in it.
+
+The safe region is the union of the step's sub-regions (paper Eq. 22, each A x + B y <= C). A
+braking plan is judged point by point against it: its front axle point (paper Eq. 4) and, with
+the body footprint, the centres of the body circles ahead of the start line (the LIDAR at the
+front sees nothing behind it; the OCP lets those off too, ``footprint.behind_start``). The
+chains are sequences of adjacent sub-regions from the first one; the fallback brakes along a
+polyline through each chain's intersections (``warmstart.waypoints``, the OCP's cold guess),
+so it can follow a bend of the corridor instead of braking straight into its edge.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from agv_core.planning.footprint import START_HOLD, centres
+from agv_core.planning.halfplanes import HalfPlaneRegion, rows_of
+from agv_core.planning.plan import Trajectory
+from agv_core.planning.warmstart import waypoints
+
+REACH_SHARE = 0.9  # the polyline stays within 0.9 R_lidar of the start, as the cold guess
+
+
+@dataclass(frozen=True)
+class BrakingRoom:
+    """The step's sub-regions (their union is the safe region) and the chains of adjacent
+    sub-regions, each from the first one, that a braking fallback may follow."""
+
+    regions: tuple[HalfPlaneRegion, ...]
+    chains: tuple[tuple[HalfPlaneRegion, ...], ...] = ()
+
+    @classmethod
+    def of(
+        cls,
+        regions: Sequence[HalfPlaneRegion],
+        chains: Sequence[Sequence[HalfPlaneRegion]] = (),
+    ) -> BrakingRoom:
+        return cls(tuple(regions), tuple(tuple(chain) for chain in chains))
+
+    @classmethod
+    def of_sequences(cls, sequences: Sequence[Sequence[HalfPlaneRegion]]) -> BrakingRoom:
+        """The room of the planner's sequences alone: their sub-regions, each sequence a chain."""
+        seen: dict[int, HalfPlaneRegion] = {}
+        for seq in sequences:
+            for region in seq:
+                seen.setdefault(id(region), region)
+        return cls.of(tuple(seen.values()), sequences)
+
+
+def outside(rows: Sequence[np.ndarray], x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """How far [m] each point lies outside the union of the sub-regions given by their unit
+    ``rows`` (``halfplanes.rows_of``): the smallest over the sub-regions of the largest signed
+    row distance (<= 0 inside one of them); +inf with no sub-region."""
+    x, y = np.ravel(x), np.ravel(y)
+    out = np.full(x.shape, np.inf)
+    for r in rows:
+        d = r[:, 0:1] * x + r[:, 1:2] * y - r[:, 2:3]
+        out = np.minimum(out, d.max(axis=0))
+    return out
+
+
+def checked_points(trajectory: Trajectory, offsets: tuple[float, ...]) -> np.ndarray:
+    """(n_points, n_samples, 2): the front axle point and the body circles' centres
+    (``offsets`` ahead of it) at every sample; a centre behind the start line (through the
+    first sample's point, square to its heading) is NaN, not checked."""
+    front = np.stack((trajectory.x, trajectory.y), axis=-1)[None]
+    if not offsets:
+        return front
+    c = centres(trajectory.x, trajectory.y, trajectory.psi, offsets)
+    x0, y0, psi0 = trajectory.x[0], trajectory.y[0], trajectory.psi[0]
+    ahead = (c[..., 0] - x0) * math.cos(psi0) + (c[..., 1] - y0) * math.sin(psi0)
+    c[ahead < 0.0] = np.nan
+    return np.concatenate((front, c), axis=0)
+
+
+def exit_time(trajectory: Trajectory, room: BrakingRoom, offsets: tuple[float, ...]) -> float:
+    """When the trajectory first leaves the safe region [s] (+inf if it never does).
+
+    A sample leaves it when one of its ``checked_points`` lies farther outside the sub-regions
+    than the start point does (the processor's sweep may start up to ``START_HOLD`` = 0.5 m
+    inside the safe area from a truck on its edge, so the start may lie that far out).
+    """
+    rows = [rows_of(region) for region in room.regions]
+    points = checked_points(trajectory, offsets)
+    depth = outside(rows, points[..., 0], points[..., 1]).reshape(points.shape[:2])
+    depth = np.where(np.isnan(points[..., 0]), -np.inf, depth).max(axis=0)
+    tolerance = min(max(float(depth[0]), 0.0), START_HOLD) + 1e-9
+    out = np.flatnonzero(depth > tolerance)
+    return float(trajectory.t[out[0]]) if len(out) else math.inf
+
+
+def chain_polyline(
+    chain: Sequence[HalfPlaneRegion],
+    start: tuple[float, float],
+    heading: float,
+    goal: tuple[float, float],
+    R_lidar: float,
+) -> np.ndarray:
+    """(n, 2) world points from ``start`` through a point of each consecutive intersection of
+    the chain to the point of its last sub-region nearest ``goal``, within 0.9 R_lidar
+    (``warmstart.waypoints``, the OCP's cold guess); at least the start and one point ahead."""
+    rows = [rows_of(region) for region in chain]
+    n_lines = max(len(r) for r in rows)
+    padded = np.zeros((len(rows), n_lines, 3))
+    padded[:, :, 2] = 1.0
+    for i, r in enumerate(rows):
+        padded[i, : len(r)] = r
+    points = waypoints(
+        padded, np.asarray(start, float), heading, np.asarray(goal, float), REACH_SHARE * R_lidar
+    )
+    if len(points) < 2:
+        ahead = np.asarray(start) + REACH_SHARE * R_lidar * np.array(
+            [math.cos(heading), math.sin(heading)]
+        )
+        points = np.vstack((points[:1], ahead))
+    return points
+
+
+__all__ = ["BrakingRoom", "chain_polyline", "checked_points", "exit_time", "outside"]
