@@ -14,8 +14,12 @@ front axle point and, with the body footprint, the body circles):
    at ``PATH_BRAKING`` of a_x,min: the truck follows the corridor round a bend while it brakes.
 
 Of those whose rear tires stay loaded (the straight one always counts) the one that stays in
-the safe region longest is taken, the first in this order of equal ones: a plan that never
-leaves it is kept as before, and the corridor is followed only where both others leave it.
+the safe region longest is taken; of equal ones, the one that gets least far out of it, then
+braking straight (the shortest stop), then the first in this order. So the first plan that
+never leaves the region is taken, as before, and the corridor is followed only where both
+others leave it. The region is the one the closed loop partitioned from the scan shortened to
+where tracked moving obstacles may be (``sensing.tracking.predicted_scan``), so a braking plan
+keeps out of their predicted sweeps as the OCP's plans do.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import numpy as np
 from agv_core.planning.footprint import body_circles
 from agv_core.planning.halfplanes import SafeRegionTest
 from agv_core.planning.plan import Candidate, Plan, PlanningState, Trajectory
-from agv_core.planning.room import BrakingRoom, chain_polyline, exit_time
+from agv_core.planning.room import BrakingRoom, chain_polyline, leaving
 from agv_core.planning.settings import PlannerSettings
 from agv_core.planning.solution import commands_from, trajectory_from_states
 from agv_core.vehicle.envelope import a_x_min
@@ -56,6 +60,7 @@ PATH_BRAKING = 0.6  # share of a_x,min along a path: hard braking in a turn unlo
 LIFT_OFF_SHARE = 0.8  # braking moves load off the rear axle: steer to 80 % of a_y,max at most
 CHAIN_SHARES = (1.0, PATH_BRAKING)  # of a_x,min along a chain of sub-regions, in this order
 MAX_CHAINS = 6  # chains of the room tried at most, in their order
+STRAIGHT = "braking straight"
 
 
 def _braking_controls(
@@ -215,7 +220,7 @@ def braking_options(
         along = braking_trajectory(state, p, duration, path=np.column_stack((rest.x, rest.y)))
         if _loaded(along, p):
             yield "braking along the previous plan's path", along
-    yield "braking straight", straight_braking(state, p, settings)
+    yield STRAIGHT, straight_braking(state, p, settings)
     seen: list[np.ndarray] = []
     for k, chain in enumerate(room.chains[:MAX_CHAINS]):
         path = chain_polyline(chain, (state.x, state.y), state.psi, goal, settings.R_lidar)
@@ -242,8 +247,10 @@ def fallback_plan(
 ) -> Plan:
     """The plan when no candidate succeeded, ``elapsed`` seconds after the ``previous`` one:
     its rest if it stays in ``safe``, else the braking option (``braking_options``) that stays
-    longest in ``room`` (default: the region ``safe`` alone, no chain), the first of equal
-    ones: the first that never leaves it, if one does (the options after it are not made).
+    longest in ``room`` (default: the region ``safe`` alone, no chain); of equal ones the one
+    that gets least far out (``room.leaving``), then braking straight (the shortest stop),
+    then the first. The first that never leaves it is taken at once (the options after it
+    are not made).
 
     ``goal`` is where the chains' polylines end nearest (default: straight ahead).
     """
@@ -257,22 +264,23 @@ def fallback_plan(
         reach = 2.0 * settings.R_lidar
         goal = (state.x + reach * np.cos(state.psi), state.y + reach * np.sin(state.psi))
     offsets = body_circles(p, settings.body_circles).offsets if settings.footprint == "body" else ()
-    best: tuple[float, str, Trajectory] | None = None
+    best: tuple[tuple[float, float, bool], str, Trajectory] | None = None
     for what, trajectory in braking_options(
         previous, state, elapsed, room or BrakingRoom(()), goal, p, settings
     ):
         if room is None:
-            leaves = _exit_time_in(safe, trajectory)
+            leaves = (_exit_time_in(safe, trajectory), 0.0)
         else:
-            leaves = exit_time(trajectory, room, offsets)
-        if best is None or leaves > best[0]:
-            best = (leaves, what, trajectory)
-        if math.isinf(leaves):
+            leaves = leaving(trajectory, room, offsets)
+        score = (leaves[0], -leaves[1], what == STRAIGHT)
+        if best is None or score > best[0]:
+            best = (score, what, trajectory)
+        if math.isinf(leaves[0]):
             break
-    leaves, what, trajectory = best
+    (leaves_at, _, _), what, trajectory = best
     reason = f"no candidate succeeded: {what}"
-    if not math.isinf(leaves):
-        reason += f" (out of the safe region at {leaves:.2f} s)"
+    if not math.isinf(leaves_at):
+        reason += f" (out of the safe region at {leaves_at:.2f} s)"
     return _fallback(candidates, trajectory, t_exec, reason)
 
 

@@ -131,8 +131,9 @@ class Planner:
         union of the given sub-regions). ``closed`` marks the sequences whose last sub-region is
         closed by a seen obstacle (default: none): in variable-speed mode their plan must end
         where the truck can still brake to rest before its far lines (``far_lines``). ``room``
-        is where a braking fallback may go (default: the sequences' sub-regions, each sequence
-        a chain to follow, ``room.BrakingRoom.of_sequences``).
+        is where a braking fallback may go (default: with no ``safe_region``, the sequences'
+        sub-regions, each sequence a chain to follow, ``room.BrakingRoom.of_sequences``; with
+        one, the braking plans are judged by ``safe_region`` alone and follow no chain).
         """
         start = self.clock()
         step = self._step(state, goal, self.settings.t_exec if elapsed is None else elapsed)
@@ -148,7 +149,8 @@ class Planner:
             safe = safe_region or union_test(
                 [r for seq in sequences for r in seq], step.settings.max_region_violation
             )
-            room = room or BrakingRoom.of_sequences(sequences)
+            if room is None and safe_region is None:
+                room = BrakingRoom.of_sequences(sequences)
             plan = fallback_plan(
                 candidates, self.previous, state, step.elapsed, safe, self.vehicle, step.settings,
                 room, (goal.x, goal.y),

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agv_core.planning.footprint import START_HOLD, centres
+from agv_core.planning.footprint import centres
 from agv_core.planning.halfplanes import HalfPlaneRegion, rows_of
 from agv_core.planning.plan import Trajectory
 from agv_core.planning.warmstart import waypoints
@@ -25,13 +25,24 @@ from agv_core.planning.warmstart import waypoints
 REACH_SHARE = 0.9  # the polyline stays within 0.9 R_lidar of the start, as the cold guess
 
 
+def _readable_rows(region: HalfPlaneRegion) -> np.ndarray | None:
+    """The region's unit rows (``halfplanes.rows_of``), None if they cannot be read or are
+    not all finite (such a region adds no room, as in ``halfplanes.union_test``)."""
+    try:
+        rows = rows_of(region)
+    except (ValueError, TypeError):
+        return None
+    return rows if len(rows) and np.all(np.isfinite(rows)) else None
+
+
 @dataclass(frozen=True)
 class BrakingRoom:
-    """The step's sub-regions (their union is the safe region) and the chains of adjacent
-    sub-regions, each from the first one, that a braking fallback may follow."""
+    """The unit rows [A, B, C] (``halfplanes.rows_of``) of the step's sub-regions, whose union
+    is the safe region, and of the chains of adjacent sub-regions, each from the first one,
+    that a braking fallback may follow."""
 
-    regions: tuple[HalfPlaneRegion, ...]
-    chains: tuple[tuple[HalfPlaneRegion, ...], ...] = ()
+    regions: tuple[np.ndarray, ...]
+    chains: tuple[tuple[np.ndarray, ...], ...] = ()
 
     @classmethod
     def of(
@@ -39,7 +50,14 @@ class BrakingRoom:
         regions: Sequence[HalfPlaneRegion],
         chains: Sequence[Sequence[HalfPlaneRegion]] = (),
     ) -> BrakingRoom:
-        return cls(tuple(regions), tuple(tuple(chain) for chain in chains))
+        """The room of these sub-regions and chains; a sub-region whose rows cannot be read
+        is left out, and so is a chain with one."""
+        rows = [_readable_rows(region) for region in regions]
+        chain_rows = [[_readable_rows(region) for region in chain] for chain in chains]
+        return cls(
+            tuple(r for r in rows if r is not None),
+            tuple(tuple(c) for c in chain_rows if c and all(r is not None for r in c)),
+        )
 
     @classmethod
     def of_sequences(cls, sequences: Sequence[Sequence[HalfPlaneRegion]]) -> BrakingRoom:
@@ -78,23 +96,37 @@ def checked_points(trajectory: Trajectory, offsets: tuple[float, ...]) -> np.nda
 
 
 def exit_time(trajectory: Trajectory, room: BrakingRoom, offsets: tuple[float, ...]) -> float:
-    """When the trajectory first leaves the safe region [s] (+inf if it never does).
+    """When the trajectory first leaves the safe region [s] (+inf if it never does)."""
+    return leaving(trajectory, room, offsets)[0]
+
+
+def leaving(
+    trajectory: Trajectory, room: BrakingRoom, offsets: tuple[float, ...]
+) -> tuple[float, float]:
+    """When the trajectory first leaves the safe region [s] (+inf if it never does), and how
+    far beyond where it started it gets out of it [m] (0 if it never leaves).
 
     A sample leaves it when one of its ``checked_points`` lies farther outside the sub-regions
-    than the start point does (the processor's sweep may start up to ``START_HOLD`` = 0.5 m
-    inside the safe area from a truck on its edge, so the start may lie that far out).
+    than the start point (the first sample's front axle point) does: the processor's sweep may
+    start up to ``footprint.START_HOLD`` = 0.5 m inside the safe area from a truck on its edge
+    (the OCP holds the body circles by as much, ``footprint.holding_start``), and a truck that
+    is already nearer an obstacle than the margin can only be judged from where it is. With
+    no sub-region it leaves at once, infinitely far.
     """
-    rows = [rows_of(region) for region in room.regions]
+    if not room.regions:
+        return float(trajectory.t[0]), math.inf
     points = checked_points(trajectory, offsets)
-    depth = outside(rows, points[..., 0], points[..., 1]).reshape(points.shape[:2])
+    depth = outside(room.regions, points[..., 0], points[..., 1]).reshape(points.shape[:2])
+    tolerance = max(float(depth[0, 0]), 0.0) + 1e-9
     depth = np.where(np.isnan(points[..., 0]), -np.inf, depth).max(axis=0)
-    tolerance = min(max(float(depth[0]), 0.0), START_HOLD) + 1e-9
     out = np.flatnonzero(depth > tolerance)
-    return float(trajectory.t[out[0]]) if len(out) else math.inf
+    if not len(out):
+        return math.inf, 0.0
+    return float(trajectory.t[out[0]]), float(depth.max() - tolerance)
 
 
 def chain_polyline(
-    chain: Sequence[HalfPlaneRegion],
+    chain: Sequence[np.ndarray],
     start: tuple[float, float],
     heading: float,
     goal: tuple[float, float],
@@ -102,12 +134,12 @@ def chain_polyline(
 ) -> np.ndarray:
     """(n, 2) world points from ``start`` through a point of each consecutive intersection of
     the chain to the point of its last sub-region nearest ``goal``, within 0.9 R_lidar
-    (``warmstart.waypoints``, the OCP's cold guess); at least the start and one point ahead."""
-    rows = [rows_of(region) for region in chain]
-    n_lines = max(len(r) for r in rows)
-    padded = np.zeros((len(rows), n_lines, 3))
+    (``warmstart.waypoints``, the OCP's cold guess); at least the start and one point ahead.
+    ``chain``: each sub-region's unit rows."""
+    n_lines = max(len(r) for r in chain)
+    padded = np.zeros((len(chain), n_lines, 3))
     padded[:, :, 2] = 1.0
-    for i, r in enumerate(rows):
+    for i, r in enumerate(chain):
         padded[i, : len(r)] = r
     points = waypoints(
         padded, np.asarray(start, float), heading, np.asarray(goal, float), REACH_SHARE * R_lidar
@@ -120,4 +152,4 @@ def chain_polyline(
     return points
 
 
-__all__ = ["BrakingRoom", "chain_polyline", "checked_points", "exit_time", "outside"]
+__all__ = ["BrakingRoom", "chain_polyline", "checked_points", "exit_time", "leaving", "outside"]

@@ -285,7 +285,7 @@ def test_braking_along_the_path_is_refused_when_it_leaves_the_safe_region(cache)
     planner.plan(state, [[unreachable]], goal, safe_region=narrow)
     state = _after_execution(planner.previous)
     plan = planner.plan(state, [[unreachable]], goal, safe_region=lambda x, y: y < -1e9)
-    assert plan.is_fallback and plan.reason.endswith(": braking")
+    assert plan.is_fallback and "braking straight" in plan.reason
     assert abs(plan.trajectory.delta_f[-1]) < abs(plan.trajectory.delta_f[0]) + 1e-9
 
 
