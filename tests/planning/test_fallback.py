@@ -1,11 +1,17 @@
 """The braking fallback keeps the rear tires loaded (paper Eq. 23) when it can."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from agv_core.planning import PlannerSettings, PlanningState
 from agv_core.planning.fallback import braking_trajectory, rear_load, straight_braking
+from agv_core.planning.footprint import body_circles
+from agv_core.planning.halfplanes import ConvexRegion
+from agv_core.planning.plan import Trajectory
+from agv_core.planning.room import BrakingRoom, leaving
 from agv_core.vehicle.envelope import a_x_min
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import rhs
@@ -60,3 +66,39 @@ def test_a_braking_plan_comes_to_rest_and_stays_there():
     rest = plan.U <= 0.5
     assert rest.any() and plan.U[-1] == pytest.approx(P.U_min)
     assert np.ptp(plan.x[rest]) < 1e-9 and np.ptp(plan.y[rest]) < 1e-9
+
+
+BOX = ConvexRegion.from_rows([(1, 0, 40.0), (-1, 0, 0.0), (0, 1, 1.0), (0, -1, 1.0)])  # x 0-40
+
+
+def _track(x, y, psi) -> Trajectory:
+    """A hand-made trajectory through the poses (x, y, psi), one a second."""
+    x, y, psi = (np.asarray(v, float) for v in (x, y, psi))
+    zero = np.zeros_like(x)
+    return Trajectory(np.arange(len(x), dtype=float), x, y, psi, *[zero] * 7)
+
+
+def test_the_body_circles_ahead_of_the_start_line_must_stay_in_the_region():
+    """|y| <= 1 m: the front axle point runs down the middle; at t = 2 s the truck has turned
+    0.5 rad on the spot, so its rearmost circle (centre d = front_overhang - 5 L / 6 ahead of
+    the point) is |d| sin 0.5 off the axis. At t = 0 the rear circles lie behind the start line
+    (and behind x = 0, out of the box): not checked."""
+    room = BrakingRoom.of([BOX])
+    track = _track([1.0, 10.0, 20.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.5])
+    assert leaving(track, room, ()) == (math.inf, 0.0)
+    offsets = body_circles(P, 3).offsets
+    rear = P.front_overhang - 5.0 * P.length / 6.0
+    assert 1.0 + rear < 0.0 < 10.0 + rear and abs(rear) * math.sin(0.5) > 1.0
+    at, excess = leaving(track, room, offsets)
+    assert at == 2.0
+    assert excess == pytest.approx(abs(rear) * math.sin(0.5) - 1.0)
+
+
+def test_a_plan_may_run_as_far_out_of_the_region_as_its_start_but_no_farther():
+    """The processor's sweep may start up to 0.5 m inside the safe area from a truck on its
+    edge: a start 0.3 m out (y = 1.3) is judged from there."""
+    room = BrakingRoom.of([BOX])
+    assert leaving(_track([1.0, 10.0, 20.0], [1.3, 1.3, 1.0], [0.0] * 3), room, ())[0] == math.inf
+    at, excess = leaving(_track([1.0, 10.0, 20.0], [1.3, 1.3, 1.6], [0.0] * 3), room, ())
+    assert at == 2.0 and excess == pytest.approx(0.3)
+    assert leaving(_track([1.0], [0.0], [0.0]), BrakingRoom.of([]), ())[0] == 0.0  # no room
