@@ -2,7 +2,7 @@
 
 First the rest of the previous plan if it was an OCP solution and stays in the new safe region
 (the next replan may well succeed). Else a braking plan, the best of these, simulated on the
-planning model (Eq. 14) and judged against the step's safe region (``room.exit_time``: the
+planning model (Eq. 14) and judged against the step's safe region (``room.leaving``: the
 front axle point and, with the body footprint, the body circles):
 
 1. braking along the previous plan's path (the truck keeps steering where the last good plan
@@ -135,8 +135,8 @@ def braking_trajectory(
     truck is at rest: the plan stays where it is at U_min (the driver brakes to a stop). With a
     ``path`` ((n, 2) world points: the previous plan's rest, a chain's polyline) the wheel
     steers after it by pure pursuit, so the truck brakes along that path; without one, or past
-    its end, the wheel straightens. The
-    share is 1 (full braking) by default, PATH_BRAKING along a path.
+    its end, the wheel straightens. The share is 1 (full braking) by default, PATH_BRAKING
+    along a path.
     """
     if share is None:
         share = 1.0 if path is None else PATH_BRAKING
