@@ -23,6 +23,7 @@ from agv_core.planning.plan import Trajectory
 from agv_core.planning.warmstart import waypoints
 
 REACH_SHARE = 0.9  # the polyline stays within 0.9 R_lidar of the start, as the cold guess
+TOLERANCE = 1e-9  # [m]: a point this far out of a sub-region (rounding) still lies in it
 
 
 def _readable_rows(region: HalfPlaneRegion) -> np.ndarray | None:
@@ -104,25 +105,24 @@ def leaving(
     trajectory: Trajectory, room: BrakingRoom, offsets: tuple[float, ...]
 ) -> tuple[float, float]:
     """When the trajectory first leaves the safe region [s] (+inf if it never does), and how
-    far beyond where it started it gets out of it [m] (0 if it never leaves).
+    far out of it it gets [m] (0 if it never leaves): a sample leaves it when one of its
+    ``checked_points`` lies outside every sub-region. With no sub-region it leaves at once,
+    infinitely far.
 
-    A sample leaves it when one of its ``checked_points`` lies farther outside the sub-regions
-    than the start point (the first sample's front axle point) does: the processor's sweep may
-    start up to ``footprint.START_HOLD`` = 0.5 m inside the safe area from a truck on its edge
-    (the OCP holds the body circles by as much, ``footprint.holding_start``), and a truck that
-    is already nearer an obstacle than the margin can only be judged from where it is. With
-    no sub-region it leaves at once, infinitely far.
+    A truck on the edge of the safe area may start outside it (the processor's sweep may start
+    up to ``footprint.START_HOLD`` = 0.5 m inside it): then every plan leaves it at once and the
+    fallback takes the one that gets least far out (docs/decisions.md, "The braking fallback
+    follows the safe region").
     """
     if not room.regions:
         return float(trajectory.t[0]), math.inf
     points = checked_points(trajectory, offsets)
     depth = outside(room.regions, points[..., 0], points[..., 1]).reshape(points.shape[:2])
-    tolerance = max(float(depth[0, 0]), 0.0) + 1e-9
     depth = np.where(np.isnan(points[..., 0]), -np.inf, depth).max(axis=0)
-    out = np.flatnonzero(depth > tolerance)
+    out = np.flatnonzero(depth > TOLERANCE)
     if not len(out):
         return math.inf, 0.0
-    return float(trajectory.t[out[0]]), float(depth.max() - tolerance)
+    return float(trajectory.t[out[0]]), float(depth.max())
 
 
 def chain_polyline(

@@ -94,11 +94,11 @@ def test_the_body_circles_ahead_of_the_start_line_must_stay_in_the_region():
     assert excess == pytest.approx(abs(rear) * math.sin(0.5) - 1.0)
 
 
-def test_a_plan_may_run_as_far_out_of_the_region_as_its_start_but_no_farther():
-    """The processor's sweep may start up to 0.5 m inside the safe area from a truck on its
-    edge: a start 0.3 m out (y = 1.3) is judged from there."""
+def test_a_plan_that_starts_out_of_the_region_leaves_it_at_once_as_far_as_it_gets():
+    """|y| <= 1 m: a start 0.3 m out (y = 1.3) leaves at t = 0, by the farthest of its points;
+    one down the middle that swerves to y = 1.6 at t = 2 s leaves then, by 0.6 m."""
     room = BrakingRoom.of([BOX])
-    assert leaving(_track([1.0, 10.0, 20.0], [1.3, 1.3, 1.0], [0.0] * 3), room, ())[0] == math.inf
-    at, excess = leaving(_track([1.0, 10.0, 20.0], [1.3, 1.3, 1.6], [0.0] * 3), room, ())
-    assert at == 2.0 and excess == pytest.approx(0.3)
-    assert leaving(_track([1.0], [0.0], [0.0]), BrakingRoom.of([]), ())[0] == 0.0  # no room
+    x = [1.0, 10.0, 20.0]
+    assert leaving(_track(x, [1.3, 1.3, 1.0], [0.0] * 3), room, ()) == (0.0, pytest.approx(0.3))
+    assert leaving(_track(x, [0.0, 0.0, 1.6], [0.0] * 3), room, ()) == (2.0, pytest.approx(0.6))
+    assert leaving(_track([1.0], [0.0], [0.0]), BrakingRoom.of([]), ()) == (0.0, math.inf)
