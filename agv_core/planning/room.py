@@ -96,11 +96,6 @@ def checked_points(trajectory: Trajectory, offsets: tuple[float, ...]) -> np.nda
     return np.concatenate((front, c), axis=0)
 
 
-def exit_time(trajectory: Trajectory, room: BrakingRoom, offsets: tuple[float, ...]) -> float:
-    """When the trajectory first leaves the safe region [s] (+inf if it never does)."""
-    return leaving(trajectory, room, offsets)[0]
-
-
 def leaving(
     trajectory: Trajectory, room: BrakingRoom, offsets: tuple[float, ...]
 ) -> tuple[float, float]:
@@ -152,4 +147,4 @@ def chain_polyline(
     return points
 
 
-__all__ = ["BrakingRoom", "chain_polyline", "checked_points", "exit_time", "leaving", "outside"]
+__all__ = ["BrakingRoom", "chain_polyline", "checked_points", "leaving", "outside"]
