@@ -37,9 +37,10 @@ def test_every_cycle_is_recorded_and_can_be_shown_again(app):
     first = records[1].states[0]
     assert shown.path[0] == live.path[0] and shown.path[-1] == (first.front_x, first.front_y)
     assert shown.history[-1] == first and shown.history[0] == records[0].states[0]
-    app.draw()  # the scene and the panel draw the recorded cycle
-    assert "replaying" in app.panel.timeline_note.content
-    assert app.scene._drawn_cycle == (1, True)
+    # the draw thread draws the recorded cycle (a tick that took the live view before
+    # show_record draws that first)
+    wait_for(lambda: app.scene._drawn_cycle == (1, True), what="the recorded cycle drawn")
+    wait_for(lambda: "replaying" in app.panel.timeline_note.content, what="the replay note")
     with pytest.raises(ValueError):
         app.runner.show_record(3)
     app.runner.show_record(None)
