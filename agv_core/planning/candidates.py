@@ -110,12 +110,12 @@ def new_step(
     stop_decel: float,
     warm: WarmStarts,
 ) -> Step:
-    """The step from ``state``: the initial speed raised to ``U_floor``, the horizon floor at
+    """The step from ``state``: the initial speed raised to ``speed_floor``, the horizon floor at
     that speed, a fresh budget."""
     s = settings
     origin = (state.x, state.y)
     xi0 = state.xi0(origin, s.mode == "constant")
-    xi0[IU] = U0 = max(xi0[IU], s.U_floor)
+    xi0[IU] = U0 = max(xi0[IU], s.speed_floor)
     return Step(
         settings=s,
         vehicle=vehicle,
@@ -176,7 +176,9 @@ def shape_of(
     n_lines = s.max_lines if most <= s.max_lines else 4 * math.ceil(most / 4)
     intervals, points = mesh(s, U0)
     n = len(sequence)
-    return OCPShape(n, intervals, degree(s, n, intervals, points), n_lines, circles)
+    return OCPShape(
+        n, intervals, degree(s, n, intervals, points), n_lines, circles, s.low_speed_model
+    )
 
 
 def solver_key(settings: PlannerSettings, shape: OCPShape, warm: bool, symbolic: str) -> SolverKey:
@@ -328,7 +330,7 @@ def pose(
             T_p_min=step.T_p_min,
             T_p_max=s.T_p_max,
             T_phase_min=s.T_phase_min,
-            U_floor=s.U_floor,
+            U_floor=s.speed_floor,
         )
     )
     args = {"x0": ocp.pack(nodes), "p": params.vector(), **bounds}

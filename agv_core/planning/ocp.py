@@ -33,7 +33,7 @@ from agv_core.planning.transcription import (
 from agv_core.vehicle.envelope import a_x_max, a_x_min
 from agv_core.vehicle.loads import rear_lift_off_margins
 from agv_core.vehicle.params import VehicleParams
-from agv_core.vehicle.planning_model import N_CONTROL, N_STATE, loads, rhs
+from agv_core.vehicle.planning_model import N_CONTROL, N_STATE, loads, low_speed_blend, rhs
 
 __all__ = [
     "IAX", "IDELTA", "IPSI", "IR", "IU", "IV", "IX", "IY", "MultiPhaseOCP", "NodeSolution",
@@ -134,6 +134,7 @@ class MultiPhaseOCP:
     def __init__(self, shape: OCPShape, vehicle: VehicleParams, symbolic: str = "SX") -> None:
         self.shape = shape
         self.vehicle = vehicle
+        self.blend = low_speed_blend(shape.low_speed)
         self.mesh = HPMesh.uniform(shape.intervals, shape.degree)
         self.sym = ca.SX if symbolic == "SX" else ca.MX
         self.layout = DecisionLayout(shape)
@@ -292,25 +293,29 @@ class MultiPhaseOCP:
         return wt["w_goal"] * s_T / s_0 + wt["w_psi"] * psi_fade * psi_diff**2 + wt["w_t"] * T_p
 
     def _model_function(self) -> ca.Function:
-        """Per node: xi' (Eq. 14) and the weighted integrand w_I1 I1 + w_I2 I2 + w_I3 I3."""
+        """Per node: xi' (Eq. 14, blended at low speed by the shape's ``low_speed``) and the
+        weighted integrand w_I1 I1 + w_I2 I2 + w_I3 I3."""
         p = self.vehicle
         sym = ca.SX
         xi, zeta = sym.sym("xi", N_STATE), sym.sym("zeta", N_CONTROL)
         goal, phi_g = sym.sym("goal", 2), sym.sym("phi_g")
         wv = sym.sym("weights", len(WEIGHT_NAMES))
         wt = dict(zip(WEIGHT_NAMES, ca.vertsplit(wv), strict=True))
-        F = loads(xi, p)
+        F = loads(xi, p, self.blend)
         I1 = 2 + ca.tanh(-(F.F_zrl - wt["a"]) / wt["b"]) + ca.tanh(-(F.F_zrr - wt["a"]) / wt["b"])
         I2 = (ca.sin(phi_g) * (xi[IX] - goal[0]) - ca.cos(phi_g) * (xi[IY] - goal[1])) ** 2
         I3 = wt["w_s"] * zeta[0] ** 2 + wt["w_delta"] * xi[IDELTA] ** 2 + wt["w_J"] * zeta[1] ** 2
         integrand = wt["w_I1"] * I1 + wt["w_I2"] * I2 + wt["w_I3"] * I3
-        node = ca.Function("node", [xi, zeta, goal, phi_g, wv], [rhs(xi, zeta, p), integrand])
+        node = ca.Function(
+            "node", [xi, zeta, goal, phi_g, wv], [rhs(xi, zeta, p, self.blend), integrand]
+        )
         return node.map(self.shape.n_col)
 
     def _rear_margin_function(self) -> ca.Function:
         """Rear lift-off margins F_zrl - F_z,threshold, F_zrr - F_z,threshold, Eq. (23)."""
         xi = ca.SX.sym("xi", N_STATE)
-        margins = ca.vertcat(*rear_lift_off_margins(loads(xi, self.vehicle), self.vehicle))
+        F = loads(xi, self.vehicle, self.blend)
+        margins = ca.vertcat(*rear_lift_off_margins(F, self.vehicle))
         return ca.Function("rear_margins", [xi], [margins]).map(self.shape.n_nodes - 1)
 
     # ----- bounds -----

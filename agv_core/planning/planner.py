@@ -92,7 +92,10 @@ class Planner:
         offsets = circles.offsets if circles is not None else ()
         keys = [
             solver_key(
-                s, OCPShape(n, iv, degree(s, n, iv, dg), s.max_lines, offsets), warm, self.symbolic
+                s,
+                OCPShape(n, iv, degree(s, n, iv, dg), s.max_lines, offsets, s.low_speed_model),
+                warm,
+                self.symbolic,
             )
             for n in phase_counts
             for iv, dg in meshes

@@ -19,8 +19,10 @@ from agv_core.checks import (
 from agv_core.codegen import CODEGEN_MODES, Codegen
 from agv_core.planning.budget import BUDGETS, Budget
 from agv_core.planning.footprint import FOOTPRINTS, Footprint
+from agv_core.vehicle.planning_model import LOW_SPEED_MODELS, LowSpeedModel
 
 Mode = Literal["variable", "constant"]
+PAPER_MODEL_U_FLOOR = 1.0  # [m/s]: below it the paper's model makes OCPs fail (docs/planner.md)
 Solver = Literal["ipopt", "fatrop"]
 SOLVERS: tuple[Solver, ...] = ("ipopt", "fatrop")
 
@@ -112,9 +114,15 @@ class PlannerSettings:
     - ``range_share``: the floor makes the plan reach at least this share of R_lidar at the
       initial speed.
     - ``T_phase_min``: the smallest phase duration (T_{i-1} < T_i, Eq. 13).
-    - ``U_floor``: plans start at and keep at least this speed. The 3-DoF model is singular at
-      standstill (slip angles atan((V + L_f r)/U)): a truck braked to a stop could not plan
-      again. Stopping is the braking fallback's job.
+    - ``U_floor``: plans start at and keep at least this speed (``speed_floor``). The paper's
+      3-DoF model is singular at standstill (slip angles atan((V + L_f r)/U)), so with
+      ``low_speed_model`` "none" the floor is at least ``PAPER_MODEL_U_FLOOR`` = 1 m/s; the
+      blended model is regular at U = 0, and 0.1 m/s lets a plan creep 0.9 m in a 9 s horizon.
+      Stopping is the braking fallback's job.
+    - ``low_speed_model``: the planning model's lateral rows at walking speed
+      (``planning_model.LowSpeedBlend``): "kinematic" (the default) the kinematic bicycle up to
+      1 m/s, blended into the paper's Eq. (14) up to 3 m/s and the paper's alone from there;
+      "none" the paper's model at every speed (docs/planner.md, "Walking speed").
     - ``intervals`` x ``degree``: the hp mesh of every phase (1 x n is pure pseudospectral) of
       a step that starts below ``coarse_speed``; ``coarse_intervals`` x ``coarse_degree`` at
       and above it. At speed the lift-off bound keeps the path's curvature small (a_y / U^2),
@@ -168,7 +176,7 @@ class PlannerSettings:
     range_share: float = 0.5
     T_p_max: float = 10.0
     T_phase_min: float = 0.01
-    U_floor: float = 1.0
+    U_floor: float = 0.1
     intervals: int = 3
     degree: int = 5
     coarse_speed: float = 18.0
@@ -187,6 +195,7 @@ class PlannerSettings:
     max_region_violation: float = 0.25
     stop_decel_share: float = 0.5
     footprint: Footprint = "point"
+    low_speed_model: LowSpeedModel = "kinematic"
     body_circles: int = 3
     warm_start: bool = True
     guess_tolerance: float = 1.0
@@ -217,6 +226,11 @@ class PlannerSettings:
             raise ValueError(
                 f"PlannerSettings.footprint must be 'point' or 'body', got {self.footprint!r}"
             )
+        if self.low_speed_model not in LOW_SPEED_MODELS:
+            raise ValueError(
+                "PlannerSettings.low_speed_model must be 'kinematic' or 'none', "
+                f"got {self.low_speed_model!r}"
+            )
         if self.solver == "fatrop" and self.budget == "wall":
             raise ValueError(
                 "PlannerSettings.solver 'fatrop' needs budget 'work': FATROP has no "
@@ -237,6 +251,13 @@ class PlannerSettings:
             if getattr(self, name) < 2:
                 raise ValueError(f"PlannerSettings.{name} must be >= 2, got {getattr(self, name)}")
         require_non_negative(self, "coarse_speed")
+
+    @property
+    def speed_floor(self) -> float:
+        """The lowest planned speed: ``U_floor``, at least 1 m/s for the paper's model alone."""
+        if self.low_speed_model == "none":
+            return max(self.U_floor, PAPER_MODEL_U_FLOOR)
+        return self.U_floor
 
 
 def horizon_floor(U0: float, a_x_min_at_U0: float, settings: PlannerSettings) -> float:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from agv_core.planning.settings import WEIGHT_NAMES
-from agv_core.vehicle.planning_model import N_CONTROL, N_STATE
+from agv_core.vehicle.planning_model import N_CONTROL, N_STATE, LowSpeedModel
 
 Vector = ca.SX | ca.MX | np.ndarray
 
@@ -32,13 +32,15 @@ Vector = ca.SX | ca.MX | np.ndarray
 class OCPShape:
     """What a solver is built for: phases, hp mesh per phase, padded lines per sub-region, and
     the footprint: ``circles`` the body circles' offsets ahead of the front axle point (front
-    first, ``agv_core.planning.footprint``), empty for the paper's point."""
+    first, ``agv_core.planning.footprint``), empty for the paper's point; ``low_speed`` the
+    planning model below 3 m/s (``planning_model.low_speed_blend``): "kinematic" or "none"."""
 
     n_phases: int
     intervals: int
     degree: int
     n_lines: int
     circles: tuple[float, ...] = ()
+    low_speed: LowSpeedModel = "kinematic"
 
     @property
     def n_col(self) -> int:

@@ -31,6 +31,7 @@ from agv_core.sim.limits import INTEGER_LIMITS, LIMITS, TIME_LIMITS
 from agv_core.sim.truck import vehicle_region_settings
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.params import VehicleParams
+from agv_core.vehicle.planning_model import LOW_SPEED_MODELS
 
 CIRCLE_SIDES = 32
 U_THRESHOLD_MARGIN = 1.0  # [m/s]: U_threshold = start speed + this, unless [planner] sets it
@@ -305,6 +306,7 @@ NAMED_SETTINGS: dict[str, tuple[str, ...]] = {
     "codegen": CODEGEN_MODES,
     "solver": SOLVERS,
     "footprint": FOOTPRINTS,
+    "low_speed_model": LOW_SPEED_MODELS,
 }
 
 

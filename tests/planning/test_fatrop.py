@@ -53,13 +53,13 @@ def solve_nlp(cache, solver: str, case: str, start=None) -> tuple[dict, dict, di
     ocp = cache.ocp(shape)
     origin = (state.x, state.y)
     xi0 = state.xi0(origin, s.mode == "constant")
-    U0 = xi0[3] = max(xi0[3], s.U_floor)
+    U0 = xi0[3] = max(xi0[3], s.speed_floor)
     rows = local_padded_rows(sequence, origin, shape.n_lines)
     goal_local = np.array([goal.x - origin[0], goal.y - origin[1]])
     params = OCPParameters(xi0, goal_local, goal.phi_g, rows, s.weights, s.U_threshold, s.R_lidar)
     T_p_min = horizon_floor(U0, float(a_x_min(U0, VehicleParams().envelope)), s)
     bounds = ocp.bounds(
-        OCPBounds(s.mode == "constant", T_p_min, s.T_p_max, s.T_phase_min, s.U_floor)
+        OCPBounds(s.mode == "constant", T_p_min, s.T_p_max, s.T_phase_min, s.speed_floor)
     )
     x0 = ocp.pack(cold_guess(ocp, xi0, rows, goal_local, s).nodes) if start is None else start
     options = tuple(ipopt_dict(s, warm=False).items())
@@ -151,9 +151,9 @@ def test_the_staged_nlp_is_the_original_nlp_reordered(circles):
 
 
 def test_an_infeasible_ocp_is_a_failed_fatrop_solve(cache):
-    """U(T_p) <= 0.5 m/s (Eq. 11) with every planned speed >= U_floor = 1 m/s: no solution.
-    FATROP returns an iterate; the planner must not take it for a plan."""
-    settings = replace(TEST_SETTINGS, solver="fatrop", U_threshold=0.5)
+    """U(T_p) <= 0.5 m/s (Eq. 11) with every planned speed >= 1 m/s (the paper's model's
+    floor): no solution. FATROP returns an iterate; the planner must not take it for a plan."""
+    settings = replace(TEST_SETTINGS, solver="fatrop", U_threshold=0.5, low_speed_model="none")
     plan = Planner(settings, cache=cache).plan(
         PlanningState.first(0.0, 0.0, NORTH, 20.0),
         [[corridor_north()]],

@@ -225,13 +225,16 @@ def test_steps_at_speed_use_the_coarse_mesh_and_slower_ones_the_fine_one(cache):
     assert mesh(replace(s, coarse_speed=40.0), 25.0) == fine
 
 
-def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache):
-    # The 3-DoF model is singular at U -> 0; plans start from U_floor = 1 m/s instead.
-    plan = Planner(TEST_SETTINGS, cache=cache).plan(
+@pytest.mark.parametrize(("model", "floor"), [("kinematic", 0.1), ("none", 1.0)])
+def test_a_truck_braked_to_a_stop_plans_to_move_off_again(cache, model, floor):
+    # The paper's 3-DoF model is singular at U -> 0: its plans start from 1 m/s; the blended
+    # model's from U_floor = 0.1 m/s.
+    settings = replace(TEST_SETTINGS, low_speed_model=model)
+    plan = Planner(settings, cache=cache).plan(
         PlanningState.first(0.0, 0.0, NORTH, 0.05), [[corridor_north()]], GOAL
     )
     assert plan.best is not None and not plan.is_fallback
-    assert plan.commands.U[0] == pytest.approx(1.0)
+    assert plan.commands.U[0] == pytest.approx(floor)
     assert plan.trajectory.U.max() > 5.0
 
 
