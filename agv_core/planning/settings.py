@@ -121,7 +121,7 @@ class PlannerSettings:
       Stopping is the braking fallback's job.
     - ``low_speed_model``: the planning model's lateral rows at walking speed
       (``planning_model.LowSpeedBlend``): "kinematic" (the default) the kinematic bicycle up to
-      1 m/s, blended into the paper's Eq. (14) up to 3 m/s and the paper's alone from there;
+      1 m/s, blended into the paper's Eq. (14) up to 4 m/s and the paper's alone from there;
       "none" the paper's model at every speed (docs/planner.md, "Walking speed").
     - ``intervals`` x ``degree``: the hp mesh of every phase (1 x n is pure pseudospectral) of
       a step that starts below ``coarse_speed``; ``coarse_intervals`` x ``coarse_degree`` at

@@ -33,7 +33,7 @@ class OCPShape:
     """What a solver is built for: phases, hp mesh per phase, padded lines per sub-region, and
     the footprint: ``circles`` the body circles' offsets ahead of the front axle point (front
     first, ``agv_core.planning.footprint``), empty for the paper's point; ``low_speed`` the
-    planning model below 3 m/s (``planning_model.low_speed_blend``): "kinematic" or "none"."""
+    planning model below 4 m/s (``planning_model.low_speed_blend``): "kinematic" or "none"."""
 
     n_phases: int
     intervals: int

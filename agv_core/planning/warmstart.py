@@ -11,6 +11,7 @@ from scipy.optimize import linprog
 from agv_core.planning.ocp import IAX, IDELTA, IPSI, IR, IU, IV, IX, IY, MultiPhaseOCP, NodeSolution
 from agv_core.planning.settings import PlannerSettings
 from agv_core.planning.solution import CollocatedSolution
+from agv_core.vehicle.planning_model import blend_weight
 
 MIN_PHASE = 0.01  # [s]: shortest phase in a guess (as PlannerSettings.T_phase_min)
 BLEND_TIME = 1.0  # [s]: decay of the start mismatch blended into a previous solution
@@ -181,7 +182,9 @@ def polyline_guess(
     With one waypoint per phase switch, phase i ends at the i-th one (segments between
     waypoints lie in the shared sub-region, so the guess keeps every phase in its region);
     otherwise the phases split the path evenly. Heading follows the segments, yaw rate and
-    steering are the kinematic ones.
+    steering are the kinematic ones; V is 0, or from a start below U_high with the low-speed
+    blend the bicycle's L_r r in the blend's share (a plan from 2 m/s into an S-bend hit its
+    cap from V = 0 and converged from this, docs/planner.md, "Walking speed").
     """
     s = ocp.shape
     p0 = xi0[[IX, IY]]
@@ -203,6 +206,8 @@ def polyline_guess(
     r_max = p.a_y_max / U0
     X[IR] = np.clip(r, -r_max, r_max)
     X[IV], X[IAX] = 0.0, 0.0
+    if ocp.blend is not None and xi0[IU] < ocp.blend.U_high:  # the bicycle's V = L_r r,
+        X[IV] = (1.0 - blend_weight(xi0[IU], ocp.blend)) * p.L_r * X[IR]  # in its share
     X[IDELTA] = np.clip(p.wheelbase * X[IR] / U0, -p.delta_max, p.delta_max)
     X[IU] = xi0[IU]
     X[:, 0] = xi0

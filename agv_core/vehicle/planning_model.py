@@ -41,13 +41,13 @@ class LowSpeedBlend:
     pulls V and r onto their kinematic values.
 
     ``U_low``: at and below it the kinematic model alone; ``U_high``: at and above it the
-    paper's model alone (docs/planner.md, "Walking speed", for the choice of 1 and 3 m/s);
+    paper's model alone (docs/planner.md, "Walking speed", for the choice of 1 and 4 m/s);
     ``tau``: the time constant [s] by which V and r relax onto the kinematic values when they
     start off them (a measured start); once on them they stay there exactly.
     """
 
     U_low: float = 1.0
-    U_high: float = 3.0
+    U_high: float = 4.0
     tau: float = 0.25
 
     def __post_init__(self) -> None:
@@ -162,7 +162,7 @@ def rhs(xi: Any, zeta: Any, p: VehicleParams, blend: LowSpeedBlend | None = None
 def loads(xi: Any, p: VehicleParams, blend: LowSpeedBlend | None = None) -> TireLoads:
     """The four tire loads at state xi, paper Eq. (15)-(21), with U' = a_x and V' from Eq. (14)
     (with ``blend``: the blended V' of ``lateral_rates`` at s_f = 0, as the state nodes carry
-    no control; below U_high that leaves out at most L_r U tan'(delta_f) s_f / L, 0.2 m/s^2)."""
+    no control; below U_high that leaves out at most L_r U tan'(delta_f) s_f / L, 0.25 m/s^2)."""
     _, _, _, U, V, r, _, a_x = (xi[i] for i in range(N_STATE))
     V_dot, _ = lateral_rates(xi, (0.0, 0.0), p, blend)
     return tire_loads(a_x, V, r, V_dot, U, p)

@@ -21,7 +21,7 @@ from agv_core.planning import (
 from agv_core.planning.budget import iterations_within
 from agv_core.planning.candidates import far_lines, solver_key
 from agv_core.planning.halfplanes import local_padded_rows
-from agv_core.planning.ocp import OCPBounds, OCPParameters, OCPShape
+from agv_core.planning.ocp import OCPBounds, OCPParameters, OCPShape, stop_distance
 from agv_core.planning.settings import horizon_floor
 from agv_core.planning.stoplines import heading_weights
 from agv_core.planning.warmstart import cold_guess
@@ -78,7 +78,10 @@ def test_a_tight_turn_into_a_pocket_converges_from_walking_speed(U0):
 def test_with_the_papers_model_a_dead_end_shorter_than_the_horizon_floor_is_infeasible():
     """With ``low_speed_model`` "none" plans keep 1 m/s (the paper's model's floor) for at
     least the horizon floor at walking speed, 0.9 T_p_max = 9 s: 9 m, and the lane ends 6 m
-    ahead. The blended model brakes to U_floor = 0.1 m/s and ends short of the end."""
+    ahead. The end must also keep the stopping distance from it (Eq. 10 with b = 0.5 x
+    3.559 m/s^2: 1/(2 b) + b/(2 J_max) = 0.459 m at 1 m/s), so the plan's end slack is at least
+    9 - 6 + 0.459 = 3.459 m. The blended model brakes to U_floor = 0.1 m/s and ends short of
+    the lane's end."""
     dead_end = ConvexRegion.from_rows([(1, 0, 3), (-1, 0, 3), (0, -1, 5), (0, 1, 6)])
     out = {}
     for model in ("none", "kinematic"):
@@ -89,7 +92,10 @@ def test_with_the_papers_model_a_dead_end_shorter_than_the_horizon_floor_is_infe
             closed=[True],
         )
         out[model] = plan.candidates[0]
-    assert not out["none"].success and out["none"].max_violation > 2.0
+    b = SETTINGS.stop_decel_share * -a_x_min(0.0, P.envelope)
+    assert not out["none"].success
+    assert out["none"].max_violation == pytest.approx(9.0 - 6.0 + stop_distance(1.0, b, P.J_max),
+                                                      abs=0.01)  # fmt: skip
     blended = out["kinematic"]
     assert blended.success, blended.status
     end = blended.solution.states(np.array([blended.solution.T_p]))[:, 0]

@@ -40,14 +40,17 @@ def _symbolic(blend):
 
 
 def test_from_u_high_on_the_blended_model_is_the_papers_to_the_bit():
+    """xi', the four tire loads and the Jacobian of xi' at 2000 random states from U_high on."""
     rng = np.random.default_rng(7)
-    states = _random_states(rng, 500, BLEND.U_high, P.U_max)
+    states = _random_states(rng, 2000, BLEND.U_high, P.U_max)
     states[0, 3] = BLEND.U_high  # the edge itself
-    controls = rng.uniform([-P.s_max, -P.J_max], [P.s_max, P.J_max], size=(500, N_CONTROL))
+    controls = rng.uniform([-P.s_max, -P.J_max], [P.s_max, P.J_max], size=(2000, N_CONTROL))
     paper, blended = casadi_function(P), casadi_function(P, BLEND)
+    jac_paper, jac_blended = (_symbolic(b).slice("j", [0, 1], [1]) for b in (None, BLEND))
     for xi, zeta in zip(states, controls, strict=True):
         for a, b in zip(paper(xi, zeta), blended(xi, zeta), strict=True):
-            assert np.array_equal(np.array(a), np.array(b))  # xi' and the four tire loads
+            assert np.array_equal(np.array(a), np.array(b))
+        assert np.array_equal(np.array(jac_paper(xi, zeta)), np.array(jac_blended(xi, zeta)))
         assert np.array_equal(rhs(xi, zeta, P), rhs(xi, zeta, P, BLEND))
 
 
