@@ -82,7 +82,8 @@ class Step:
     """What every candidate of one step shares.
 
     ``xi0`` is the Eq. (3) state and ``goal`` the goal's position, both in the frame translated
-    to ``origin`` (the truck's position); ``T_p_min`` the horizon floor (Eq. 13);
+    to ``origin`` (the truck's position); ``T_p_min`` the horizon floor (Eq. 13); ``U_floor``
+    the lowest planned speed (``PlannerSettings.speed_floor``);
     ``stop_decel`` the largest deceleration of the envelope (Eq. 9, 25), which the truck may
     use a share of to stop before a closed sub-region's far lines.
     """
@@ -99,6 +100,7 @@ class Step:
     stop_decel: float
     warm: WarmStarts
     budget: StepBudget = field(compare=False)
+    U_floor: float = 0.0
 
 
 def new_step(
@@ -115,7 +117,8 @@ def new_step(
     s = settings
     origin = (state.x, state.y)
     xi0 = state.xi0(origin, s.mode == "constant")
-    xi0[IU] = U0 = max(xi0[IU], s.speed_floor)
+    floor = s.speed_floor(float(xi0[IU]))
+    xi0[IU] = U0 = max(xi0[IU], floor)
     return Step(
         settings=s,
         vehicle=vehicle,
@@ -129,6 +132,7 @@ def new_step(
         stop_decel=stop_decel,
         warm=warm,
         budget=step_budget(s.budget, s.step_time_cap),
+        U_floor=floor,
     )
 
 
@@ -330,7 +334,7 @@ def pose(
             T_p_min=step.T_p_min,
             T_p_max=s.T_p_max,
             T_phase_min=s.T_phase_min,
-            U_floor=s.speed_floor,
+            U_floor=step.U_floor,
         )
     )
     args = {"x0": ocp.pack(nodes), "p": params.vector(), **bounds}

@@ -19,7 +19,7 @@ from agv_core.checks import (
 from agv_core.codegen import CODEGEN_MODES, Codegen
 from agv_core.planning.budget import BUDGETS, Budget
 from agv_core.planning.footprint import FOOTPRINTS, Footprint
-from agv_core.vehicle.planning_model import LOW_SPEED_MODELS, LowSpeedModel
+from agv_core.vehicle.planning_model import LOW_SPEED_MODELS, LowSpeedBlend, LowSpeedModel
 
 Mode = Literal["variable", "constant"]
 PAPER_MODEL_U_FLOOR = 1.0  # [m/s]: below it the paper's model makes OCPs fail (docs/planner.md)
@@ -114,11 +114,14 @@ class PlannerSettings:
     - ``range_share``: the floor makes the plan reach at least this share of R_lidar at the
       initial speed.
     - ``T_phase_min``: the smallest phase duration (T_{i-1} < T_i, Eq. 13).
-    - ``U_floor``: plans start at and keep at least this speed (``speed_floor``). The paper's
-      3-DoF model is singular at standstill (slip angles atan((V + L_f r)/U)), so with
-      ``low_speed_model`` "none" the floor is at least ``PAPER_MODEL_U_FLOOR`` = 1 m/s; the
-      blended model is regular at U = 0, and 0.1 m/s lets a plan creep 0.9 m in a 9 s horizon.
-      Stopping is the braking fallback's job.
+    - ``U_floor``: plans that start below U_high = 4 m/s start at and keep at least this speed
+      (``speed_floor``); the blended model is regular at U = 0, and 0.1 m/s lets a plan creep
+      0.9 m in a 9 s horizon. The paper's 3-DoF model is singular at standstill (slip angles
+      atan((V + L_f r)/U)), so with ``low_speed_model`` "none", and for plans that start
+      faster, the floor is at least ``PAPER_MODEL_U_FLOOR`` = 1 m/s (the faster starts keep
+      the paper's floor: IPOPT's barrier sees the bound at every node, and with 0.1 m/s a run
+      at 6-8 m/s took other iterates and failed, docs/decisions.md). Stopping is the braking
+      fallback's job.
     - ``low_speed_model``: the planning model's lateral rows at walking speed
       (``planning_model.LowSpeedBlend``): "kinematic" (the default) the kinematic bicycle up to
       1 m/s, blended into the paper's Eq. (14) up to 4 m/s and the paper's alone from there;
@@ -252,12 +255,13 @@ class PlannerSettings:
                 raise ValueError(f"PlannerSettings.{name} must be >= 2, got {getattr(self, name)}")
         require_non_negative(self, "coarse_speed")
 
-    @property
-    def speed_floor(self) -> float:
-        """The lowest planned speed: ``U_floor``, at least 1 m/s for the paper's model alone."""
-        if self.low_speed_model == "none":
-            return max(self.U_floor, PAPER_MODEL_U_FLOOR)
-        return self.U_floor
+    def speed_floor(self, start_speed: float) -> float:
+        """The lowest planned speed of a step from ``start_speed``: ``U_floor`` from a start
+        below U_high (4 m/s) with the blend, else at least ``PAPER_MODEL_U_FLOOR``."""
+        walking = start_speed < LowSpeedBlend().U_high
+        if self.low_speed_model == "kinematic" and walking:
+            return self.U_floor
+        return max(self.U_floor, PAPER_MODEL_U_FLOOR)
 
 
 def horizon_floor(U0: float, a_x_min_at_U0: float, settings: PlannerSettings) -> float:

@@ -53,14 +53,13 @@ def solve_nlp(cache, solver: str, case: str, start=None) -> tuple[dict, dict, di
     ocp = cache.ocp(shape)
     origin = (state.x, state.y)
     xi0 = state.xi0(origin, s.mode == "constant")
-    U0 = xi0[3] = max(xi0[3], s.speed_floor)
+    floor = s.speed_floor(xi0[3])
+    U0 = xi0[3] = max(xi0[3], floor)
     rows = local_padded_rows(sequence, origin, shape.n_lines)
     goal_local = np.array([goal.x - origin[0], goal.y - origin[1]])
     params = OCPParameters(xi0, goal_local, goal.phi_g, rows, s.weights, s.U_threshold, s.R_lidar)
     T_p_min = horizon_floor(U0, float(a_x_min(U0, VehicleParams().envelope)), s)
-    bounds = ocp.bounds(
-        OCPBounds(s.mode == "constant", T_p_min, s.T_p_max, s.T_phase_min, s.speed_floor)
-    )
+    bounds = ocp.bounds(OCPBounds(s.mode == "constant", T_p_min, s.T_p_max, s.T_phase_min, floor))
     x0 = ocp.pack(cold_guess(ocp, xi0, rows, goal_local, s).nodes) if start is None else start
     options = tuple(ipopt_dict(s, warm=False).items())
     key = SolverKey(shape, False, options, s.solve_time_cap, s.budget, "SX", "off", solver)
