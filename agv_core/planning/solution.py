@@ -10,7 +10,7 @@ from agv_core.planning.collocation import HPMesh
 from agv_core.planning.ocp import IPSI, IU, IV, IX, IY, NodeSolution, OCPShape
 from agv_core.planning.plan import Commands, Trajectory
 from agv_core.vehicle.params import VehicleParams
-from agv_core.vehicle.planning_model import loads
+from agv_core.vehicle.planning_model import LowSpeedBlend, loads, low_speed_blend
 
 
 @dataclass(frozen=True)
@@ -83,13 +83,17 @@ class CollocatedSolution:
 
 
 def sample(solution: CollocatedSolution, vehicle: VehicleParams, n: int) -> Trajectory:
-    """The trajectory at n uniform times over [0, T_p], with its rear tire loads (Eq. 17-21)."""
+    """The trajectory at n uniform times over [0, T_p], with its rear tire loads (Eq. 17-21) on
+    the planning model its OCP was solved with (the shape's ``low_speed``)."""
     t = np.linspace(0.0, solution.T_p, n)
-    return trajectory_from_states(t, solution.states(t), vehicle)
+    blend = low_speed_blend(solution.shape.low_speed)
+    return trajectory_from_states(t, solution.states(t), vehicle, blend)
 
 
-def trajectory_from_states(t: np.ndarray, X: np.ndarray, vehicle: VehicleParams) -> Trajectory:
-    F = loads(X, vehicle)
+def trajectory_from_states(
+    t: np.ndarray, X: np.ndarray, vehicle: VehicleParams, blend: LowSpeedBlend | None = None
+) -> Trajectory:
+    F = loads(X, vehicle, blend)
     return Trajectory(
         t, X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7],
         np.asarray(F.F_zrl, float), np.asarray(F.F_zrr, float),

@@ -7,7 +7,7 @@ longitudinal load transfer (Eq. 15-19); the lateral transfer (Eq. 20-21) only en
 loads reported for the lift-off constraint (Eq. 23).
 
 At walking speed the slip angles atan((V + L_f r)/U) are singular (U -> 0) and the lateral
-dynamics stiff (time constant M U / (C_f + C_r), 16 ms at 1 m/s). With a ``LowSpeedBlend`` the
+dynamics stiff (time constant M U / (C_f + C_r), 17 ms at 1 m/s). With a ``LowSpeedBlend`` the
 V' and r' rows follow the kinematic bicycle below ``U_low`` (no slip at either axle:
 V = U L_r tan(delta_f) / L, r = U tan(delta_f) / L, ``kinematic_rates``), the paper's Eq. (14)
 from ``U_high`` on, unchanged to the bit, and a C1 smoothstep of U between the two
