@@ -83,7 +83,8 @@ class Step:
     """What every candidate of one step shares.
 
     ``xi0`` is the Eq. (3) state and ``goal`` the goal's position, both in the frame translated
-    to ``origin`` (the truck's position); ``T_p_min`` the horizon floor (Eq. 13);
+    to ``origin`` (the truck's position); ``T_p_min`` the horizon floor (Eq. 13); ``U_floor``
+    the lowest planned speed (``PlannerSettings.speed_floor``);
     ``stop_decel`` the largest deceleration of the envelope (Eq. 9, 25), which the truck may
     use a share of to stop before a closed sub-region's far lines; ``reach`` how far from the
     start a plan can end by each time (pruning only, ``bound.step_reach``).
@@ -102,6 +103,7 @@ class Step:
     warm: WarmStarts
     budget: StepBudget = field(compare=False)
     reach: Reach | None = field(default=None, compare=False)
+    U_floor: float = 0.0
 
 
 def new_step(
@@ -113,12 +115,13 @@ def new_step(
     stop_decel: float,
     warm: WarmStarts,
 ) -> Step:
-    """The step from ``state``: the initial speed raised to ``U_floor``, the horizon floor at
+    """The step from ``state``: the initial speed raised to ``speed_floor``, the horizon floor at
     that speed, a fresh budget (and, with pruning, the reach)."""
     s = settings
     origin = (state.x, state.y)
     xi0 = state.xi0(origin, s.mode == "constant")
-    xi0[IU] = U0 = max(xi0[IU], s.U_floor)
+    floor = s.speed_floor(float(xi0[IU]))
+    xi0[IU] = U0 = max(xi0[IU], floor)
     return Step(
         settings=s,
         vehicle=vehicle,
@@ -133,6 +136,7 @@ def new_step(
         warm=warm,
         budget=step_budget(s.budget, s.step_time_cap),
         reach=step_reach(s, vehicle, xi0) if s.prune else None,
+        U_floor=floor,
     )
 
 
@@ -180,7 +184,9 @@ def shape_of(
     n_lines = s.max_lines if most <= s.max_lines else 4 * math.ceil(most / 4)
     intervals, points = mesh(s, U0)
     n = len(sequence)
-    return OCPShape(n, intervals, degree(s, n, intervals, points), n_lines, circles)
+    return OCPShape(
+        n, intervals, degree(s, n, intervals, points), n_lines, circles, s.low_speed_model
+    )
 
 
 def solver_key(settings: PlannerSettings, shape: OCPShape, warm: bool, symbolic: str) -> SolverKey:
@@ -390,7 +396,7 @@ def pose(
             T_p_min=step.T_p_min,
             T_p_max=s.T_p_max,
             T_phase_min=s.T_phase_min,
-            U_floor=s.U_floor,
+            U_floor=step.U_floor,
         )
     )
     args = {"x0": ocp.pack(nodes), "p": params.vector(), **bounds}
