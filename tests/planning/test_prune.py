@@ -78,22 +78,29 @@ def test_the_reach_stays_above_the_fastest_speeds_exact_distance():
     assert out.distance[-1] <= REACH_MARGIN * travelled[-1] * 1.01  # and not far above
 
 
-def test_a_goal_within_reach_leaves_only_the_horizon_floor():
+T_MIN = 2.8  # [s] a horizon floor for the two bounds below
+
+
+def bound_at_20(goal_north: float) -> tuple[PlannerSettings, float]:
+    """The bound at constant 20 m/s heading north in a 10 m wide strip open ahead, the goal
+    ``goal_north`` metres ahead."""
     s = replace(PlannerSettings(), mode="constant")
     xi0 = np.array([0.0, 0.0, NORTH, 20.0, 0.0, 0.0, 0.0, 0.0])
-    goal, T_min = np.array([0.0, 50.0]), 2.8
     rows = np.array([[1.0, 0.0, 5.0], [-1.0, 0.0, 5.0], [0.0, -1.0, 5.0]])
-    got = lower_bound(s, xi0, goal, T_min, rows, step_reach(s, VEHICLE, xi0))
+    goal = np.array([0.0, goal_north])
+    return s, lower_bound(s, xi0, goal, T_MIN, rows, step_reach(s, VEHICLE, xi0))
+
+
+def test_a_goal_within_reach_leaves_only_the_horizon_floor():
+    s, got = bound_at_20(50.0)
+    T_min = T_MIN
     s_0 = math.hypot(50.0, 1.0)
     assert got == pytest.approx(1.0 / s_0 + s.weights.w_t * (T_min - ROW_TOLERANCE))
 
 
 def test_a_far_goal_costs_the_best_trade_of_horizon_against_distance():
-    s = replace(PlannerSettings(), mode="constant")
-    xi0 = np.array([0.0, 0.0, NORTH, 20.0, 0.0, 0.0, 0.0, 0.0])
-    goal, T_min = np.array([0.0, 300.0]), 2.8
-    rows = np.array([[1.0, 0.0, 5.0], [-1.0, 0.0, 5.0], [0.0, -1.0, 5.0]])
-    got = lower_bound(s, xi0, goal, T_min, rows, step_reach(s, VEHICLE, xi0))
+    s, got = bound_at_20(300.0)
+    T_min = T_MIN
     # At constant speed the end lies at most 1.02 U0 T ahead, and within the range.
     T = np.linspace(T_min - ROW_TOLERANCE, s.T_p_max, 200_001)
     ahead = np.minimum(REACH_MARGIN * 20.0 * T, s.R_lidar * math.sqrt(1 + ROW_TOLERANCE))
