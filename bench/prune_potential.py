@@ -30,7 +30,8 @@ from solve_time import FIELDS, VEHICLE, drive, parse, settings_from
 
 from agv_core.planning import Planner
 from agv_core.planning.bound import lower_bound, step_reach
-from agv_core.planning.candidates import footprint_circles, new_step
+from agv_core.planning.candidates import new_step
+from agv_core.planning.footprint import footprint_circles
 from agv_core.planning.halfplanes import rows_of
 
 

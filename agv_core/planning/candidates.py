@@ -22,7 +22,7 @@ from agv_core.planning.executor import (
     SolveJob,
     SolveResult,
 )
-from agv_core.planning.footprint import Circles, body_circles, body_rows, body_violation
+from agv_core.planning.footprint import Circles, body_rows, body_violation, footprint_circles
 from agv_core.planning.halfplanes import HalfPlaneRegion, local_padded_rows, rows_of
 from agv_core.planning.ocp import (
     IPSI,
@@ -163,13 +163,6 @@ def degree(settings: PlannerSettings, n_phases: int, intervals: int, points: int
     return min(points, max(MIN_DEGREE, share))
 
 
-def footprint_circles(settings: PlannerSettings, vehicle: VehicleParams) -> Circles | None:
-    """The body circles of the ``"body"`` footprint, None for the paper's point."""
-    if settings.footprint == "point":
-        return None
-    return body_circles(vehicle, settings.body_circles)
-
-
 def shape_of(
     settings: PlannerSettings,
     sequence: Sequence[HalfPlaneRegion],
@@ -247,11 +240,10 @@ def _solve_all(
         _posed(step, seq, stop, solvers, cold) for seq, stop in zip(sequences, closed, strict=True)
     ]
     kept = [(label, p) for label, p in zip(labels, posed, strict=True) if p is not None]
-    jobs = [p[0] for _, p in kept]
     if step.settings.prune:
         scored = _solve_pruned(step, kept, solvers)
     else:
-        results = solvers.executor.run(jobs, step.budget)
+        results = solvers.executor.run([p[0] for _, p in kept], step.budget)
         scored = [
             (score(step, label, p[1], r), r.built)
             for (label, p), r in zip(kept, results, strict=True)
@@ -295,9 +287,13 @@ def _solve_pruned(
             out[i] = (candidate, result.built)
             if candidate.success:
                 best = min(best, candidate.cost)
-        for i in [i for i in remaining if posed[i][1].lower_bound > best]:
-            out[i] = (_pruned(kept[i][0], posed[i][1].lower_bound), 0)
-        remaining = [i for i in remaining if not posed[i][1].lower_bound > best]
+        kept_on = []
+        for i in remaining:
+            if posed[i][1].lower_bound > best:
+                out[i] = (_pruned(kept[i][0], posed[i][1].lower_bound), 0)
+            else:
+                kept_on.append(i)
+        remaining = kept_on
     return [c for c in out if c is not None]
 
 

@@ -31,7 +31,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from agv_core.planning.footprint import body_circles
+from agv_core.planning.footprint import footprint_circles
 from agv_core.planning.halfplanes import SafeRegionTest
 from agv_core.planning.plan import Candidate, Plan, PlanningState, Trajectory
 from agv_core.planning.room import BrakingRoom, chain_polyline, leaving
@@ -263,7 +263,8 @@ def fallback_plan(
     if goal is None:
         reach = 2.0 * settings.R_lidar
         goal = (state.x + reach * np.cos(state.psi), state.y + reach * np.sin(state.psi))
-    offsets = body_circles(p, settings.body_circles).offsets if settings.footprint == "body" else ()
+    circles = footprint_circles(settings, p)
+    offsets = circles.offsets if circles is not None else ()
     best: tuple[tuple[float, float, bool], str, Trajectory] | None = None
     for what, trajectory in braking_options(
         previous, state, elapsed, room or BrakingRoom(()), goal, p, settings

@@ -28,11 +28,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from agv_core.vehicle.params import VehicleParams
+
+if TYPE_CHECKING:
+    from agv_core.planning.settings import PlannerSettings
 
 # [m]: the processor starts its sweep up to 0.5 m inside the safe area from a truck on its
 # edge, so the first sub-region may miss the start by that much (regions/origin.py).
@@ -52,6 +55,13 @@ class Circles:
     offsets: tuple[float, ...]
     radius: float
     excess: float
+
+
+def footprint_circles(settings: PlannerSettings, vehicle: VehicleParams) -> Circles | None:
+    """The body circles of the ``"body"`` footprint, None for the paper's point."""
+    if settings.footprint == "point":
+        return None
+    return body_circles(vehicle, settings.body_circles)
 
 
 def body_circles(vehicle: VehicleParams, n: int) -> Circles:

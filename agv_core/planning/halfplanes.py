@@ -60,29 +60,39 @@ def rows_of(region: HalfPlaneRegion) -> np.ndarray:
     return rows / norm[:, None]
 
 
+def padded(rows: Sequence[np.ndarray], n_lines: int) -> np.ndarray:
+    """(len(rows), n_lines, 3): each sub-region's (L, 3) rows, then padding rows 0 x + 0 y <= 1,
+    always satisfied."""
+    out = np.zeros((len(rows), n_lines, 3))
+    out[:, :, 2] = 1.0
+    for i, r in enumerate(rows):
+        if len(r) > n_lines:
+            raise ValueError(f"sub-region {i} has {len(r)} lines, more than {n_lines}")
+        out[i, : len(r)] = r
+    return out
+
+
 def local_padded_rows(
     regions: Sequence[HalfPlaneRegion], origin: tuple[float, float], n_lines: int
 ) -> np.ndarray:
-    """(n_phases, n_lines, 3) rows in the frame translated to ``origin``.
-
-    Padding rows are 0 x + 0 y <= 1, always satisfied.
-    """
-    out = np.zeros((len(regions), n_lines, 3))
-    out[:, :, 2] = 1.0
-    for i, region in enumerate(regions):
+    """(n_phases, n_lines, 3) rows in the frame translated to ``origin`` (``padded``)."""
+    local = []
+    for region in regions:
         rows = rows_of(region)
-        if len(rows) > n_lines:
-            raise ValueError(f"sub-region {i} has {len(rows)} lines, more than {n_lines}")
         rows[:, 2] -= rows[:, 0] * origin[0] + rows[:, 1] * origin[1]
-        out[i, : len(rows)] = rows
-    return out
+        local.append(rows)
+    return padded(local, n_lines)
+
+
+def excess(rows: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Largest signed distance [m] outside the sub-region of the unit ``rows`` (``rows_of``)
+    at each of the 1-D points (<= 0 inside)."""
+    return (rows[:, 0:1] * x + rows[:, 1:2] * y - rows[:, 2:3]).max(axis=0)
 
 
 def violation(region: HalfPlaneRegion, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Largest signed distance outside the region [m] (<= 0 inside) at each point."""
-    rows = rows_of(region)
-    d = rows[:, 0:1] * np.atleast_1d(x) + rows[:, 1:2] * np.atleast_1d(y) - rows[:, 2:3]
-    return d.max(axis=0)
+    return excess(rows_of(region), np.atleast_1d(x), np.atleast_1d(y))
 
 
 def union_test(regions: Sequence[HalfPlaneRegion], tolerance: float = 0.0) -> SafeRegionTest:
@@ -101,8 +111,7 @@ def union_test(regions: Sequence[HalfPlaneRegion], tolerance: float = 0.0) -> Sa
         x, y = np.atleast_1d(x), np.atleast_1d(y)
         result = np.zeros(x.shape, dtype=bool)
         for rows in frozen:
-            d = rows[:, 0:1] * x + rows[:, 1:2] * y - rows[:, 2:3]
-            result |= d.max(axis=0) <= tolerance
+            result |= excess(rows, x, y) <= tolerance
         return result
 
     return inside

@@ -20,13 +20,13 @@ from agv_core.planning.candidates import (
     Step,
     WarmStarts,
     degree,
-    footprint_circles,
     new_step,
     solve_candidates,
     solver_key,
 )
 from agv_core.planning.executor import ProcessExecutor, SerialExecutor
 from agv_core.planning.fallback import fallback_plan
+from agv_core.planning.footprint import footprint_circles
 from agv_core.planning.halfplanes import HalfPlaneRegion, SafeRegionTest, union_test
 from agv_core.planning.ocp import OCPShape
 from agv_core.planning.plan import Candidate, Goal, Plan, PlanningState

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agv_core.planning.footprint import centres
-from agv_core.planning.halfplanes import HalfPlaneRegion, rows_of
+from agv_core.planning.halfplanes import HalfPlaneRegion, excess, padded, rows_of
 from agv_core.planning.plan import Trajectory
 from agv_core.planning.warmstart import waypoints
 
@@ -77,8 +77,7 @@ def outside(rows: Sequence[np.ndarray], x: np.ndarray, y: np.ndarray) -> np.ndar
     x, y = np.ravel(x), np.ravel(y)
     out = np.full(x.shape, np.inf)
     for r in rows:
-        d = r[:, 0:1] * x + r[:, 1:2] * y - r[:, 2:3]
-        out = np.minimum(out, d.max(axis=0))
+        out = np.minimum(out, excess(r, x, y))
     return out
 
 
@@ -131,13 +130,9 @@ def chain_polyline(
     the chain to the point of its last sub-region nearest ``goal``, within 0.9 R_lidar
     (``warmstart.waypoints``, the OCP's cold guess); at least the start and one point ahead.
     ``chain``: each sub-region's unit rows."""
-    n_lines = max(len(r) for r in chain)
-    padded = np.zeros((len(chain), n_lines, 3))
-    padded[:, :, 2] = 1.0
-    for i, r in enumerate(chain):
-        padded[i, : len(r)] = r
+    rows = padded(chain, max(len(r) for r in chain))
     points = waypoints(
-        padded, np.asarray(start, float), heading, np.asarray(goal, float), REACH_SHARE * R_lidar
+        rows, np.asarray(start, float), heading, np.asarray(goal, float), REACH_SHARE * R_lidar
     )
     if len(points) < 2:
         ahead = np.asarray(start) + REACH_SHARE * R_lidar * np.array(
