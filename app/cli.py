@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import multiprocessing.util
 import os
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ from typing import NoReturn
 
 from agv_core.interrupts import install as install_interrupts
 from agv_core.planning.budget import BUDGETS
+from app.messages import say
 from app.sweep.command import OneLineParser
 
 
@@ -28,7 +30,7 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         scenario = load(args.scenario)
     except ScenarioError as exc:
-        print(f"agv simulate: {exc}", file=sys.stderr)
+        say("agv simulate", exc)
         return 2
     from app.simulate import OutputError, simulate  # CasADi, once the input is good
 
@@ -39,10 +41,10 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         summaries = simulate(scenario, modes, args.out, bar=bar, report=not args.quiet)
     except OutputError as exc:  # checked before the first solve
-        print(f"agv simulate: --out: {exc}", file=sys.stderr)
+        say("agv simulate", f"--out: {exc}")
         return 2
     except OSError as exc:
-        print(f"agv simulate: cannot write results: {exc}", file=sys.stderr)
+        say("agv simulate", f"cannot write results: {exc}")
         return 2
     for mode, summary in summaries.items():
         goal = summary["time_to_goal_s"]
@@ -68,7 +70,7 @@ def _serve(args: argparse.Namespace) -> int:
             args.share,
         )
     except (ScenarioError, ServeError) as exc:
-        print(f"agv serve: {exc}", file=sys.stderr)
+        say("agv serve", exc)
         return 2
     return 0
 
@@ -104,7 +106,7 @@ def _import_commonroad(args: argparse.Namespace) -> int:
     try:
         converted = convert_file(args.file, args.out, problem=args.problem, frozen=args.frozen)
     except ConversionError as exc:
-        print(f"agv import commonroad: {exc}", file=sys.stderr)
+        say("agv import commonroad", exc)
         return 2
     print(f"{args.out}: {converted.summary}")
     return 0
@@ -257,6 +259,9 @@ def _exit_now(status: int) -> NoReturn:
     every ``finally`` has run by now, so the results on disk are whole."""
     for child in multiprocessing.active_children():  # background compiles, solver workers
         child.terminate()
+    # what the interpreter's exit would do for multiprocessing: join the children and release
+    # their queues' semaphores, which the resource tracker would otherwise report as leaked
+    multiprocessing.util._exit_function()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(status)
@@ -272,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"agv {args.command}: interrupted", file=sys.stderr)
         _exit_now(130)
     except Exception as exc:  # an internal error: say so in one line, exit 1
-        print(f"agv: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        say("agv", f"internal error: {type(exc).__name__}: {exc}")
         return 1
 
 

@@ -13,6 +13,9 @@ import numpy as np
 
 from agv_core.checks import require_finite, require_non_negative, require_positive
 
+MAX_MARGIN_BUFFER = 10.0  # m
+MAX_SIMPLIFY_TOL = 5.0  # m
+
 __all__ = ["RegionSettings"]
 
 
@@ -77,6 +80,17 @@ class RegionSettings:
                              "steep_factor", "brake_decel", "reach_tol", "K_zx")  # fmt: skip
         if not 0.0 < self.delta_max_deg < 90.0:
             raise ValueError("RegionSettings.delta_max_deg: must be in (0, 90)")
+        # a wider buffer or a coarser tolerance erodes every drivable road to nothing
+        if self.margin_buffer > MAX_MARGIN_BUFFER:
+            raise ValueError(
+                f"RegionSettings.margin_buffer: must be <= {MAX_MARGIN_BUFFER:g} m, "
+                f"got {self.margin_buffer:g}"
+            )
+        if self.simplify_tol > MAX_SIMPLIFY_TOL:
+            raise ValueError(
+                f"RegionSettings.simplify_tol: must be <= {MAX_SIMPLIFY_TOL:g} m, "
+                f"got {self.simplify_tol:g}"
+            )
         if not 1.0 <= self.max_chord_deg <= 60.0:
             raise ValueError("RegionSettings.max_chord_deg: must be in [1, 60]")
         if not 0.0 <= self.merge_loss < 1.0:

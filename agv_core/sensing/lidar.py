@@ -27,6 +27,10 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 MAX_NOISE_STD = 5.0  # m
 MAX_DROPOUT = 0.9
 MAX_SEED = 2**32 - 1
+# a range shorter than the truck's body (4.6 m) sees nothing it could plan around, and a finer
+# resolution than this gives more rays than any scenario may have (docs/scenarios.md)
+MIN_RANGE = 5.0  # m
+MIN_RESOLUTION_DEG = 0.01
 
 
 def _require_within(
@@ -64,9 +68,11 @@ class LidarParams:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.range) or self.range <= 0.0:
-            raise ValueError(f"LidarParams.range: must be positive, got {self.range}")
-        _require_within(self, "resolution_deg", 0.0, 45.0, open_low=True)
+        if not np.isfinite(self.range) or self.range < MIN_RANGE:
+            raise ValueError(
+                f"LidarParams.range: must be at least {MIN_RANGE:g} m, got {self.range}"
+            )
+        _require_within(self, "resolution_deg", MIN_RESOLUTION_DEG, 45.0)
         _require_within(self, "fov_deg", 0.0, 360.0, open_low=True)
         _require_within(self, "noise_std", 0.0, MAX_NOISE_STD, unit=" m")
         _require_within(self, "dropout", 0.0, MAX_DROPOUT)

@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from agv_core.sensing.lidar import MAX_DROPOUT, MAX_NOISE_STD, LidarParams
+from agv_core.sensing.lidar import MAX_DROPOUT, MAX_NOISE_STD, MAX_SEED, LidarParams
 from agv_core.sim.limits import LIMITS
 from agv_core.sim.scenario import (
     U_THRESHOLD_MARGIN,
@@ -137,8 +137,8 @@ class FieldSpec:
 def _check_spec(s: FieldSpec) -> None:
     for name in ("seed", "index"):
         value = getattr(s, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise FieldSpecError(name, f"must be an integer >= 0, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEED:
+            raise FieldSpecError(name, f"must be an integer in [0, {MAX_SEED}], got {value!r}")
     for f in fields(s):
         if f.name == "planner_overrides":
             continue
@@ -186,10 +186,11 @@ def _check_limits(s: FieldSpec) -> None:
     for name in ("size_max", "goal_tolerance"):
         if getattr(s, name) > LIMITS.length:
             raise FieldSpecError(name, f"must be <= {LIMITS.length:g} m, got {getattr(s, name):g}")
-    if s.obstacle_count > LIMITS.obstacles:
+    if s.density * s.area / 1000.0 > LIMITS.obstacles:  # before rounding: it may be inf
         raise FieldSpecError(
             "density",
-            f"gives {s.obstacle_count} obstacles, more than a scenario holds ({LIMITS.obstacles})",
+            f"gives {s.density * s.area / 1000.0:.3g} obstacles, more than a scenario holds "
+            f"({LIMITS.obstacles})",
         )
     if s.time_limit > LIMITS.max_time:
         raise FieldSpecError(

@@ -203,6 +203,8 @@ class _Reader:
             raise self.fail(key, f"must be a non-empty string, got {value!r}")
         if len(value) > LIMITS.name_chars:
             raise self.fail(key, f"longer than {LIMITS.name_chars} characters ({len(value)})")
+        if not value.isprintable():  # a newline or a terminal escape in every message naming it
+            raise self.fail(key, f"must hold printable characters only, got {value!r}")
         return value
 
     def sub(self, key: str, *, required: bool) -> _Reader | None:
@@ -473,8 +475,9 @@ def _lidar(reader: _Reader | None) -> LidarParams:
     )
     try:
         lidar = LidarParams(*values)
-    except ValueError as exc:
-        raise ScenarioError(reader.source, "lidar", str(exc)) from None
+    except ValueError as exc:  # "LidarParams.<field>: <problem>"
+        field_name, _, problem = str(exc).partition(": ")
+        raise reader.fail(field_name.rpartition(".")[2], problem) from None
     if lidar.n_rays > LIMITS.lidar_rays:
         raise reader.fail(
             "resolution_deg",

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from agv_core.planning.budget import BUDGETS
+from agv_core.sensing.lidar import MAX_SEED
 from agv_core.sim.fields import FieldSpec, FieldSpecError
 from agv_core.sim.limits import LIMITS
+from app.messages import one_line, say
 
 if TYPE_CHECKING:
     from app.sweep.engine import SweepConfig
@@ -81,7 +81,7 @@ class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (no usage) and exit 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+        self.exit(2, f"{self.prog}: {one_line(message)} (see {self.prog} --help)\n")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -229,8 +229,8 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
         raise ArgumentError(f"--n: must be a positive number of fields, got {args.n}")
     if args.n > MAX_FIELDS:
         raise ArgumentError(f"--n: at most {MAX_FIELDS} fields, got {args.n}")
-    if args.seed < 0:
-        raise ArgumentError(f"--seed: must be >= 0, got {args.seed}")
+    if not 0 <= args.seed <= MAX_SEED:
+        raise ArgumentError(f"--seed: must be in [0, {MAX_SEED}], got {args.seed}")
     if args.workers < 1:
         raise ArgumentError(f"--workers: must be at least 1, got {args.workers}")
     if args.workers > MAX_WORKERS:
@@ -264,21 +264,16 @@ def _require_cluster_extra() -> None:
         ) from None
 
 
-def _terminated(signum: int, _frame: object) -> None:
-    raise SystemExit(128 + signum)
-
-
 def run(args: argparse.Namespace) -> int:
     """``agv bench fields``: exit 0 when every run is done, 2 on bad arguments.
 
-    SIGTERM (``kill``) ends the sweep like Ctrl-C: the pool is closed and its pending runs
-    cancelled, so no worker process outlives it; a rerun does the rest.
+    Ctrl-C and SIGTERM (``kill``) end the sweep within a second (``agv_core.interrupts``, exit
+    130): the worker processes are terminated, so none outlives it; a rerun does the rest.
     """
-    signal.signal(signal.SIGTERM, _terminated)
     try:
         config = sweep_config(args)
     except ArgumentError as exc:
-        print(f"{PROG}: {exc}", file=sys.stderr)
+        say(PROG, exc)
         return 2
     from app.sweep.engine import SweepInputError, run_sweep
     from app.sweep.pools import SchedulerError
@@ -288,10 +283,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = run_sweep(config)
     except SchedulerError as exc:
-        print(f"{PROG}: --scheduler: {exc}", file=sys.stderr)
+        say(PROG, f"--scheduler: {exc}")
         return 2
     except (SweepInputError, ResultsError) as exc:
-        print(f"{PROG}: {exc}", file=sys.stderr)
+        say(PROG, exc)
         return 2
     print(table(result.groups))
     print(parting_line(result.groups))

@@ -54,6 +54,13 @@ def _refused(text: str) -> sc.ScenarioError:
         ("w_t = 0.1", "t_exec = 1000.0", "planner.t_exec"),
         ("w_t = 0.1", "t_exec = 1e-6", "planner.t_exec"),
         ('name = "demo"', f'name = "{"x" * 1000}"', "name"),
+        ('name = "demo"', 'name = "a\\nb"', "name"),
+        ('name = "demo"', 'name = "a\\u001b[2Jb"', "name"),
+        ("range = 90.0", "range = 1e-300", "lidar.range"),
+        ("range = 90.0", "range = 4.9", "lidar.range"),
+        ("range = 90.0", "range = 90.0\nresolution_deg = 1e-306", "lidar.resolution_deg"),
+        ("margin_buffer = 0.8", "margin_buffer = 50.0", "planner"),
+        ("w_t = 0.1", "simplify_tol = 50.0", "planner"),
     ],
 )
 def test_huge_values_are_refused_naming_the_field(old, new, where):
@@ -80,10 +87,11 @@ def test_a_goal_within_its_tolerance_of_the_start_is_refused():
     assert sc.parse(GOOD.replace("x = 400.0\ny = 650.0", "x = 403.0\ny = 104.1"))
 
 
-def test_ten_million_rays_are_refused_at_once():
-    # 180 deg at 1.8e-5 deg: 10^7 rays, the limit is 7201 (0.05 deg over 360 deg)
-    error = _refused(GOOD.replace("range = 90.0", "range = 90.0\nresolution_deg = 1.8e-5"))
-    assert "10000001 rays" in error.problem
+def test_more_rays_than_the_limit_are_refused_at_once():
+    # 360 deg at the finest resolution, 0.01 deg: 36000 rays, the limit is 7201 (0.05 deg, 360 deg)
+    text = GOOD.replace("range = 90.0", "range = 90.0\nresolution_deg = 0.01\nfov_deg = 360.0")
+    error = _refused(text)
+    assert error.where == "lidar.resolution_deg" and "36000 rays" in error.problem
 
 
 def test_the_finest_lidar_allowed_loads():
@@ -178,3 +186,15 @@ def test_the_shipped_scenarios_are_well_within_the_limits():
 def test_an_odd_key_is_named_on_one_short_line(key):
     error = _refused(GOOD.replace("w_t = 0.1", f"{key} = 1.0"))
     assert error.where.startswith("planner.")
+
+
+def test_the_shortest_range_and_finest_resolution_allowed_load():
+    """A range of 5 m (the truck is 4.6 m long) and 0.01 deg rays over a narrow view."""
+    text = GOOD.replace("range = 90.0", "range = 5.0\nresolution_deg = 0.01\nfov_deg = 10.0")
+    assert sc.parse(text).lidar.n_rays == 1001
+
+
+def test_the_widest_buffer_and_coarsest_tolerance_allowed_load():
+    text = GOOD.replace("margin_buffer = 0.8", "margin_buffer = 10.0\nsimplify_tol = 5.0")
+    settings = sc.parse(text).region_settings()
+    assert (settings.margin_buffer, settings.simplify_tol) == (10.0, 5.0)

@@ -38,6 +38,8 @@ def _hostile(tmp_path: Path, text: str) -> tuple[str, Path]:
         ("x = 300.0", "x = 2.0", "goal"),
         ("max_time = 3.0", "max_time = 3.0\n[planner]\nintervals = 1000000", "planner.intervals"),
         ("max_time = 3.0", "max_time = 3.0\n[lidar]\nresolution_deg = 1.8e-5", "lidar"),
+        ("max_time = 3.0", "max_time = 3.0\n[lidar]\nrange = 1e-300", "lidar.range"),
+        ("max_time = 3.0", "max_time = 3.0\n[planner]\nmargin_buffer = 50.0", "margin_buffer"),
         ("max_time = 3.0", "max_time = 3.0\n[lidar]\nrange = 1e308", "lidar.range"),
     ],
 )
@@ -45,6 +47,14 @@ def test_hostile_values_exit_2_naming_the_file_and_field(tmp_path, old, new, fie
     assert old in SHORT
     line, _ = _hostile(tmp_path, SHORT.replace(old, new, 1))
     assert field in line
+
+
+def test_a_file_name_with_a_newline_or_escape_is_printed_on_one_line(tmp_path):
+    path = tmp_path / "bad\nname\x1b[2J.toml"
+    path.write_text(SHORT.replace("x = 300.0", "x = 1e308", 1))
+    line = refusal(agv("simulate", str(path), "--out", str(tmp_path / "out"), timeout=30))
+    assert "bad\\nname\\x1b[2J.toml" in line and "goal.x" in line
+    assert "\x1b" not in line
 
 
 def test_a_hundred_thousand_obstacles_are_refused_fast(tmp_path):

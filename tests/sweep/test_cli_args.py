@@ -36,6 +36,9 @@ def free_port() -> int:
         (("--budget", "cpu"), ("--budget", "cpu")),
         (("--preset", "sparse"), ("--preset", "sparse")),
         (("--lidar-dropout", "1.5"), ("--lidar-dropout", "1.5")),
+        (("--density", "1e308"), ("--density",)),
+        (("--seed", "99999999999999999999"), ("--seed",)),
+        (("--seed", "-1"), ("--seed",)),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, words):

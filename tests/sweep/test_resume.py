@@ -72,10 +72,10 @@ def _children(pid: int) -> list[int]:
     return found
 
 
-def test_a_terminated_sweep_leaves_no_worker_processes(tmp_path):
+def test_a_terminated_sweep_stops_at_once_and_leaves_no_worker_processes(tmp_path):
     out = tmp_path / "sweep"
     args = [AGV, "bench", "fields", "--n", str(N), *EASY, "--workers", "2", "--out", str(out)]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     results, workers = out / "results.csv", []
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
@@ -84,7 +84,10 @@ def test_a_terminated_sweep_leaves_no_worker_processes(tmp_path):
             break
         time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)  # the sweep only, as `kill PID` does
-    assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    # as Ctrl-C: it does not wait for the runs in flight (each takes several seconds here)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 130
+    assert err.splitlines()[-1] == "agv bench: interrupted" and "Traceback" not in err
     assert workers
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") for w in workers):
