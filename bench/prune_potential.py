@@ -2,10 +2,12 @@
 
 Runs the drive unchanged (the planner solves every candidate) and records, for every step and
 candidate, the bound LB of ``agv_core.planning.bound`` (from the candidate's last sub-region,
-before any solve), its cost J, whether it was usable, whether it was warm-started and its IPOPT
-iterations. Then it replays each step's candidates in the order a pruning comparator would solve
-them (the warm-started continuation of the executed plan first, then by ascending LB) and counts
-the candidates whose LB is above the best J found before them: those need no solve. Two
+before any solve: without the reach, with it, and with the reach and the jerk term), its cost
+J, whether it was usable, whether it was warm-started and its IPOPT iterations. Then it replays
+each step's candidates in the order a pruning comparator would solve them (the warm-started
+continuation of the executed plan first, then by ascending LB; the planner orders by the bound
+with the reach, so the jerk term's replay does too) and counts the candidates whose LB is
+above the best J found before them: those need no solve. Two
 orders: one after the other ("serial", the bound checked before every solve) and in rounds of 2
 (checked between rounds, as two workers would solve them). Iterations do not depend on the
 machine, so neither do these counts. The replay keeps the drive's plans: a pruned solve would
@@ -41,6 +43,7 @@ class Record:
 
     lb: float
     lb_reach: float
+    lb_jerk: float
     cost: float
     success: bool
     warm: bool
@@ -84,19 +87,25 @@ class Recorder:
         for seq in sequences:
             rows = last_rows(seq, step.origin, s.max_phases)
             if rows is None:
-                bounds.append((-math.inf, -math.inf))
+                bounds.append((-math.inf, -math.inf, -math.inf))
                 continue
             args = (s, step.xi0, step.goal, step.T_p_min, rows)
-            bounds.append((lower_bound(*args, None, offset), lower_bound(*args, reach, offset)))
+            bounds.append(
+                (
+                    lower_bound(*args, None, offset),
+                    lower_bound(*args, reach, offset, jerk=False),
+                    lower_bound(*args, reach, offset),
+                )
+            )
         self._warm = []
         plan = self._plan(state, sequences, goal, safe_region, labels, **kw)
         warm = iter(self._warm[0] if self._warm else [])
         records = []
-        for (lb, lb_reach), c in zip(bounds, plan.candidates, strict=True):
+        for (lb, lb_reach, lb_jerk), c in zip(bounds, plan.candidates, strict=True):
             posed = c.status != "Error: sequence not posable"
             w = next(warm) if posed else False
             records.append(
-                Record(lb, lb_reach, c.cost, c.success, w, c.iterations, c.initial_guess)
+                Record(lb, lb_reach, lb_jerk, c.cost, c.success, w, c.iterations, c.initial_guess)
             )
         self.steps.append(records)
         return plan
@@ -111,7 +120,8 @@ def replay(records: list[Record], round_size: int, bound: str = "lb") -> set[int
     """Indices pruned when solving in ``order`` in rounds of ``round_size``, the bound checked
     against the best usable J of the earlier rounds."""
     lbs = [getattr(r, bound) for r in records]
-    seq, pruned, best = order(lbs, records), set(), math.inf
+    by = [getattr(r, "lb_reach" if bound == "lb_jerk" else bound) for r in records]
+    seq, pruned, best = order(by, records), set(), math.inf
     for start in range(0, len(seq), round_size):
         batch = [i for i in seq[start : start + round_size] if not lbs[i] > best]
         pruned |= set(seq[start : start + round_size]) - set(batch)
@@ -121,7 +131,11 @@ def replay(records: list[Record], round_size: int, bound: str = "lb") -> set[int
     return pruned
 
 
-BOUNDS = {"lb": "sub-region and range", "lb_reach": "with the reach"}
+BOUNDS = {
+    "lb": "sub-region and range",
+    "lb_reach": "with the reach",
+    "lb_jerk": "with the reach and the jerk",
+}
 ORDERS = {"serial": 1, "rounds of 2": 2}
 
 

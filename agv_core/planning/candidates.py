@@ -8,8 +8,9 @@ its status, cost J and trajectory. A sequence that cannot be posed is a failed c
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
@@ -274,7 +275,8 @@ def _solve_pruned(
     """Solve in ``solve_order``, ``prune_round`` jobs at a time under the step's budget; before
     each round, every candidate whose lower bound is above the lowest cost of a usable
     candidate solved so far is pruned (``PRUNED``). The rounds do not depend on the executor,
-    so neither does the plan."""
+    so neither does the plan. The bound with the jerk term is computed only for a candidate
+    the bound without it does not prune (``_bound_above``)."""
     posed = [p for _, p in kept]
     remaining, size = solve_order(posed), step.settings.prune_round
     out: list[tuple[Candidate, int] | None] = [None] * len(kept)
@@ -289,12 +291,22 @@ def _solve_pruned(
                 best = min(best, candidate.cost)
         kept_on = []
         for i in remaining:
-            if posed[i][1].lower_bound > best:
-                out[i] = (_pruned(kept[i][0], posed[i][1].lower_bound), 0)
+            bound = _bound_above(posed[i][1], best)
+            if bound > best:
+                out[i] = (_pruned(kept[i][0], bound), 0)
             else:
                 kept_on.append(i)
         remaining = kept_on
     return [c for c in out if c is not None]
+
+
+def _bound_above(posed: Posed, best: float) -> float:
+    """The candidate's bound without the jerk term, or, if that is not above ``best`` (a
+    finite cost found), the bound with it: computed only where it may prune."""
+    bound = posed.lower_bound
+    if bound > best or not math.isfinite(best) or posed.refine is None:
+        return bound
+    return max(bound, posed.refine(cutoff=best))
 
 
 def _pruned(label: tuple[int, ...], bound: float) -> Candidate:
@@ -314,7 +326,8 @@ def _pruned(label: tuple[int, ...], bound: float) -> Candidate:
 @dataclass(frozen=True)
 class Posed:
     """What scoring a candidate's solve needs: its OCP, the kind of its initial guess, the
-    bounds of its constraint rows, (pruning only) its lower bound on J and whether IPOPT is
+    bounds of its constraint rows, (pruning only) its lower bound on J without the jerk term
+    and the bound with it (``refine(cutoff=...)``, ``bound.lower_bound``), and whether IPOPT is
     warm-started."""
 
     ocp: MultiPhaseOCP
@@ -323,6 +336,7 @@ class Posed:
     ubg: np.ndarray
     lower_bound: float = math.nan
     warm: bool = False
+    refine: Callable[..., float] | None = field(default=None, compare=False)
 
 
 def _posed(
@@ -398,11 +412,13 @@ def pose(
     args = {"x0": ocp.pack(nodes), "p": params.vector(), **bounds}
     if warm:
         args.update(lam_x0=guess.source.lam_x, lam_g0=guess.source.lam_g)
-    bound = math.nan
+    bound, refine = math.nan, None
     if step.reach is not None:
-        bound = lower_bound(
-            s, step.xi0, step.goal, step.T_p_min, rows[-1], step.reach, offsets[0] if offsets else 0
+        front = offsets[0] if offsets else 0.0
+        refine = partial(
+            lower_bound, s, step.xi0, step.goal, step.T_p_min, rows[-1], step.reach, front
         )
+        bound = refine(jerk=False)
     posed = Posed(
         ocp=ocp,
         guess=guess.kind,
@@ -410,6 +426,7 @@ def pose(
         ubg=bounds["ubg"],
         lower_bound=bound,
         warm=warm,
+        refine=refine,
     )
     return SolveJob(key, args), posed
 

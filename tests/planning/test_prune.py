@@ -7,18 +7,24 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.optimize import minimize
 
 from agv_core.planning import ConvexRegion, Goal, Planner, PlannerSettings, PlanningState
 from agv_core.planning.bound import (
     REACH_MARGIN,
     ROW_TOLERANCE,
     distances_within,
+    jerk_energy,
     lower_bound,
     reach,
     step_reach,
     terminal_polygon,
 )
+from agv_core.planning.candidates import WarmStarts, new_step
 from agv_core.planning.executor import ProcessExecutor
+from agv_core.planning.footprint import footprint_circles
+from agv_core.planning.halfplanes import rows_of
+from agv_core.planning.ocp import IAX, IU
 from agv_core.planning.plan import PRUNED
 from agv_core.vehicle.envelope import a_x_max
 from agv_core.vehicle.params import VehicleParams
@@ -78,6 +84,60 @@ def test_the_reach_stays_above_the_fastest_speeds_exact_distance():
     assert out.distance[-1] <= REACH_MARGIN * travelled[-1] * 1.01  # and not far above
 
 
+@pytest.mark.parametrize(
+    "T, excess, slack",
+    [(3.0, 1.0, 0.5), (3.0, 1.0, -0.2), (5.0, 2.0, 0.0), (4.0, -1.0, -0.5), (4.0, 0.3, 2.0)],
+)
+def test_the_least_jerk_energy_matches_a_discretised_least_norm_problem(T, excess, slack):
+    """min integral of J^2 with integral (T - s)^2 / 2 J >= excess (the distance it adds) and
+    integral (T - s) J <= slack (the end speed it adds), J piecewise constant on 400 steps."""
+    n = 400
+    ds = T / n
+    s = (np.arange(n) + 0.5) * ds
+    f, g = (T - s) ** 2 / 2 * ds, (T - s) * ds
+    rows = [
+        {"type": "ineq", "fun": lambda J: f @ J - excess, "jac": lambda J: f},
+        {"type": "ineq", "fun": lambda J: slack - g @ J, "jac": lambda J: -g},
+    ]
+    options = {"ftol": 1e-12, "maxiter": 500}
+    least = minimize(
+        lambda J: ds * J @ J, np.zeros(n), jac=lambda J: 2 * ds * J, constraints=rows,
+        method="SLSQP", options=options,
+    )  # fmt: skip
+    got = float(jerk_energy(np.array(T), np.array(excess), np.array(slack)))
+    assert got == pytest.approx(least.fun, rel=1e-3, abs=1e-9)
+
+
+def test_the_cutoff_bound_exceeds_the_cutoff_exactly_when_the_bound_does():
+    s = PlannerSettings()
+    xi0 = np.array([0.0, 0.0, NORTH, 20.2, 0.0, 0.0, 0.0, 0.0])
+    rows = np.array([[1.0, 0.0, 5.0], [-1.0, 0.0, 5.0], [0.0, -1.0, 5.0]])
+    args = (s, xi0, np.array([0.0, 300.0]), 2.8, rows, step_reach(s, VEHICLE, xi0))
+    exact, without = lower_bound(*args), lower_bound(*args, jerk=False)
+    assert exact > without + 0.01  # the plan cannot speed up for free
+    for cutoff in np.linspace(without - 0.01, exact + 0.01, 9):
+        got = lower_bound(*args, cutoff=float(cutoff))
+        assert without <= got <= exact and (got > cutoff) == (exact > cutoff)
+
+
+def distance_and_jerk(solution) -> tuple[float, float, float, float, float]:
+    """T_p, the integrals of U and of J_x^2, <(T - s)^2 / 2, J_x> and <T - s, J_x>, each by
+    the OCP's own LGR quadrature at the collocation points."""
+    nodes, mesh = solution.nodes, solution.mesh
+    n_col, T = solution.shape.n_col, nodes.T_p
+    starts = np.concatenate(([0.0], np.cumsum(nodes.durations)[:-1]))
+    U_int = E = f_J = g_J = 0.0
+    for i, dur in enumerate(nodes.durations):
+        cols = slice(i * n_col, (i + 1) * n_col)
+        s = starts[i] + dur * (mesh.tau[:-1] + 1) / 2
+        w, J = dur / 2 * mesh.w, nodes.Z[1, cols]
+        U_int += w @ nodes.X[IU, cols]
+        E += w @ J**2
+        f_J += w @ ((T - s) ** 2 / 2 * J)
+        g_J += w @ ((T - s) * J)
+    return T, U_int, E, f_J, g_J
+
+
 T_MIN = 2.8  # [s] a horizon floor for the two bounds below
 
 
@@ -121,11 +181,39 @@ CASES = {
 @pytest.mark.parametrize("case", CASES)
 def test_no_usable_candidate_costs_less_than_its_bound(cache, case):
     state, changes = CASES[case]
-    plan = Planner(replace(ALL_AT_ONCE, **changes), cache=cache).plan(state, sequences(), GOAL)
-    usable = [c for c in plan.candidates if c.success]
+    settings = replace(ALL_AT_ONCE, **changes)
+    planner = Planner(settings, cache=cache)
+    plan = planner.plan(state, sequences(), GOAL)
+    step = new_step(settings, VEHICLE, state, GOAL, 0.5, planner._stop_decel, WarmStarts())
+    circles = footprint_circles(settings, VEHICLE)
+    front = circles.offsets[0] if circles is not None else 0.0
+    usable = [(c, seq) for c, seq in zip(plan.candidates, sequences(), strict=True) if c.success]
     assert len(usable) >= 3
-    for c in usable:
+    for c, seq in usable:
         assert math.isfinite(c.lower_bound) and c.lower_bound <= c.cost
+        rows = rows_of(seq[-1])
+        rows[:, 2] -= rows[:, 0] * step.origin[0] + rows[:, 1] * step.origin[1]
+        with_jerk = lower_bound(settings, step.xi0, step.goal, step.T_p_min, rows, step.reach,
+                                front)  # fmt: skip
+        assert c.lower_bound <= with_jerk <= c.cost
+
+
+@pytest.mark.parametrize("speed", [10.0, 20.0])
+def test_the_distance_and_end_speed_of_a_plan_are_what_its_jerk_adds(cache, speed):
+    """The identities the jerk term's bound rests on, on solved OCPs: the integral of U is
+    U0 T + a0 T^2 / 2 + <(T - s)^2 / 2, J_x>, the end speed U0 + a0 T + <T - s, J_x>, and no
+    plan spends less jerk energy than ``jerk_energy`` says its distance and end speed need."""
+    state = PlanningState.first(0.0, 0.0, NORTH, speed)
+    plan = Planner(ALL_AT_ONCE, cache=cache).plan(state, sequences(), GOAL)
+    for c in (c for c in plan.candidates if c.success):
+        X = c.solution.nodes.X
+        U0, a0 = X[IU, 0], X[IAX, 0]
+        T, U_int, E, f_J, g_J = distance_and_jerk(c.solution)
+        assert U_int == pytest.approx(U0 * T + a0 * T**2 / 2 + f_J, abs=1e-3)
+        assert X[IU, -1] == pytest.approx(U0 + a0 * T + g_J, abs=1e-3)
+        slack = ALL_AT_ONCE.U_threshold + ROW_TOLERANCE - U0 - a0 * T
+        excess = U_int - U0 * T - a0 * T**2 / 2
+        assert float(jerk_energy(np.array(T), np.array(excess), np.array(slack))) <= E + 1e-9
 
 
 def test_a_pruned_candidate_is_reported_with_its_bound_and_costs_more_when_solved(cache):
