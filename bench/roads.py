@@ -1,0 +1,338 @@
+"""Converted road scenarios: CommonRoad files built with commonroad-io's own API, imported by
+``agv import commonroad``'s converter and driven in the closed loop, both modes.
+
+Each road is written to CommonRoad XML (commonroad-io's file writer), converted by
+``app.importers.commonroad.convert_file`` (what ``agv import commonroad FILE.xml --out F.toml``
+runs) and loaded back from the scenario file it wrote; each run is a ``Simulation`` under the
+default work budget, so the same arguments give the same table on any machine. The roads
+(lengths in m, speeds in m/s; CommonRoad's start point is the body centre, the front axle lies
+1.4 m ahead of it):
+
+- ``straight3_parked_next``: 3 lanes, 10.5 m wide, the truck in the right-hand lane 1.75 m from
+  the edge at 22 m/s, a parked car (4.5 x 2 m) in the next lane 13 m ahead (roads-notes);
+- ``straight3_parked_own``: the same road, the parked car in the truck's own lane 45 m ahead;
+- ``curve2``: 2 lanes, 7 m, 30 m straight then a 60 deg left bend of 120 m radius, 15 m/s;
+- ``urban_grid``: 2 lanes, 7 m, a left and then a right 90 deg street corner (kerb radius 6 m),
+  40 m between them, 10.5 m/s;
+- ``right_turn`` / ``left_turn``: a 4-way intersection of 7 m roads with kerbs of 5 m radius,
+  the truck from the south at 7 m/s, turning into the east / west road;
+- ``highway``: 3 lanes, 10.5 m, empty, 28 m/s;
+- ``staggered``: 2 lanes, 7 m, a car parked at the right kerb 40 m ahead and one at the left
+  kerb 25 m beyond it, 10 m/s.
+
+    .venv/bin/python bench/roads.py [--roads ...] [--modes variable constant] [--workers 1]
+        [--out DIR] [--json out.json]
+
+prints one JSON line per run and the Markdown table of docs/benchmark.md, "Roads".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np
+import shapely
+from commonroad.common.common_lanelet import LaneletType
+from commonroad.common.file_writer import CommonRoadFileWriter
+from commonroad.common.util import AngleInterval, FileFormat, Interval
+from commonroad.common.writer.file_writer_interface import OverwriteExistingFile
+from commonroad.geometry.obstacle_shapes.rect_obstacle_shape import RectObstacleShape
+from commonroad.geometry.occupancy.rect_occupancy import RectOccupancy
+from commonroad.planning.goal import GoalRegion
+from commonroad.planning.planning_problem import PlanningProblem, PlanningProblemSet
+from commonroad.scenario.lanelet import Lanelet
+from commonroad.scenario.obstacle import ObstacleType, StaticObstacle
+from commonroad.scenario.scenario import Scenario as CRScenario
+from commonroad.scenario.scenario import ScenarioID
+from commonroad.scenario.state import CustomState, InitialState
+
+from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.scenario import load
+from app.importers.commonroad import convert_file
+
+LANE = 3.5  # [m]
+BODY_TO_AXLE = 1.4  # [m] the front axle ahead of CommonRoad's reference point (the importer)
+ARC_STEP = math.radians(2.0)  # arcs as polylines, a vertex every 2 deg
+STEP = 2.0  # [m] straight pieces as polylines, a vertex every 2 m
+Path2 = list[tuple[str, float, float]]  # ("S", length, 0) or ("A", radius, signed angle)
+
+
+# ---------------------------------------------------------------------------------------------
+# Geometry: a centreline of straights and arcs, lanes offset from it
+
+
+def centreline(x0: float, y0: float, psi0: float, pieces: Path2) -> np.ndarray:
+    """Points (x, y, psi) along straights ("S", length) and arcs ("A", radius, angle; angle
+    > 0 turns left) from (x0, y0) heading psi0."""
+    pts = [(x0, y0, psi0)]
+    for kind, a, b in pieces:
+        x, y, psi = pts[-1]
+        if kind == "S":
+            n = max(1, math.ceil(a / STEP))
+            pts += [(x + a * k / n * math.cos(psi), y + a * k / n * math.sin(psi), psi)
+                    for k in range(1, n + 1)]  # fmt: skip
+        else:
+            n = max(1, math.ceil(abs(b) / ARC_STEP))
+            side = math.copysign(1.0, b)
+            cx, cy = x - side * a * math.sin(psi), y + side * a * math.cos(psi)
+            for k in range(1, n + 1):
+                p = psi + b * k / n
+                pts.append((cx + side * a * math.sin(p), cy - side * a * math.cos(p), p))
+    return np.array(pts)
+
+
+def offset(line: np.ndarray, d: float) -> np.ndarray:
+    """The polyline ``d`` metres to the left of the centreline."""
+    return np.column_stack(
+        [line[:, 0] - d * np.sin(line[:, 2]), line[:, 1] + d * np.cos(line[:, 2])]
+    )
+
+
+def lanes(line: np.ndarray, offsets: list[float], first_id: int) -> list[Lanelet]:
+    """One lanelet per lane, its right edge ``offsets[k]`` to the left of the centreline."""
+    return [
+        Lanelet(
+            offset(line, d + LANE),
+            offset(line, d + LANE / 2),
+            offset(line, d),
+            first_id + k,
+            lanelet_type={LaneletType.URBAN},
+        )
+        for k, d in enumerate(offsets)
+    ]
+
+
+def state_at(line: np.ndarray, s: float, d: float = 0.0) -> tuple[float, float, float]:
+    """(x, y, psi) ``s`` metres along the centreline, ``d`` to its left."""
+    seg = np.hypot(*np.diff(line[:, :2], axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
+    f = (s - cum[i]) / seg[i]
+    x, y = line[i, :2] + f * (line[i + 1, :2] - line[i, :2])
+    psi = math.atan2(*(line[i + 1, 1::-1] - line[i, 1::-1]))
+    return x - d * math.sin(psi), y + d * math.cos(psi), psi
+
+
+# ---------------------------------------------------------------------------------------------
+# CommonRoad objects
+
+
+def parked(scenario: CRScenario, x: float, y: float, psi: float) -> None:
+    """A parked car, 4.5 x 2 m, centred on (x, y)."""
+    scenario.add_objects(
+        StaticObstacle(
+            scenario.generate_object_id(),
+            ObstacleType.PARKED_VEHICLE,
+            RectObstacleShape(width=2.0, length=4.5),
+            InitialState(time_step=0, position=np.array([x, y]), orientation=psi),
+        )
+    )
+
+
+def problem(start: tuple[float, float, float], speed: float, goal: tuple[float, float, float],
+            width: float = LANE) -> PlanningProblem:  # fmt: skip
+    """Start at the front axle point ``start`` (x, y, psi), CommonRoad's point 1.4 m behind
+    it; the goal a lane-wide rectangle 10 m long at ``goal``, its orientation +-0.3 rad."""
+    x, y, psi = start
+    initial = InitialState(
+        time_step=0,
+        position=np.array([x - BODY_TO_AXLE * math.cos(psi), y - BODY_TO_AXLE * math.sin(psi)]),
+        orientation=psi, velocity=speed, acceleration=0.0, yaw_rate=0.0, slip_angle=0.0,
+    )  # fmt: skip
+    gx, gy, gpsi = goal
+    region = RectOccupancy(rect_center=shapely.Point(gx, gy), width=width, length=10.0,
+                           orientation=gpsi)  # fmt: skip
+    interval = AngleInterval(gpsi - 0.3, gpsi + 0.3)
+    state = CustomState(time_step=Interval(50, 300), position=region, orientation=interval)
+    return PlanningProblem(1, initial, GoalRegion([state]))
+
+
+def new(name: str) -> CRScenario:
+    return CRScenario(0.1, ScenarioID(map_name=name, map_id=1))
+
+
+# ---------------------------------------------------------------------------------------------
+# The roads
+
+
+def _three_lane(name: str, car: tuple[float, float] | None, speed: float, length: float):
+    scenario = new(name)
+    line = centreline(0.0, 0.0, 0.0, [("S", length, 0.0)])
+    scenario.add_objects(lanes(line, [-1.75, -1.75 + LANE, -1.75 + 2 * LANE], 1))
+    if car is not None:
+        parked(scenario, *car, 0.0)
+    return scenario, problem((16.7, 0.0, 0.0), speed, (length - 20.0, 0.0, 0.0))
+
+
+def straight3_parked_next():
+    """roads-notes: the car at x 27.75-32.25, y 2.5-4.5, the truck at (16.7, 0) at 22 m/s."""
+    return _three_lane("Straight3Next", (30.0, 3.5), 22.0, 120.0)
+
+
+def straight3_parked_own():
+    return _three_lane("Straight3Own", (61.7, 0.0), 22.0, 160.0)
+
+
+def highway():
+    return _three_lane("Highway", None, 28.0, 260.0)
+
+
+def curve2():
+    scenario = new("Curve2")
+    line = centreline(0.0, 0.0, 0.0, [("S", 30.0, 0.0), ("A", 120.0, math.radians(60.0)),
+                                      ("S", 40.0, 0.0)])  # fmt: skip
+    scenario.add_objects(lanes(line, [-LANE, 0.0], 1))
+    end = state_at(line, 30.0 + 120.0 * math.radians(60.0) + 25.0, -1.75)
+    return scenario, problem(state_at(line, 10.0, -1.75), 15.0, end)
+
+
+def urban_grid():
+    """Road centre radius 9.5 m at both corners (kerb 6 m, road 7 m)."""
+    scenario = new("UrbanGrid")
+    r = 6.0 + LANE
+    line = centreline(0.0, 0.0, 0.0, [("S", 40.0, 0.0), ("A", r, math.pi / 2), ("S", 40.0, 0.0),
+                                      ("A", r, -math.pi / 2), ("S", 50.0, 0.0)])  # fmt: skip
+    scenario.add_objects(lanes(line, [-LANE, 0.0], 1))
+    total = 40.0 + 40.0 + 50.0 + math.pi * r
+    return scenario, problem(state_at(line, 10.0, -1.75), 10.5, state_at(line, total - 15.0, -1.75))
+
+
+ARM = 50.0  # [m] each road of the intersection reaches this far from its centre
+KERB = 5.0  # [m] kerb radius at the intersection's corners
+
+
+def _intersection(name: str) -> CRScenario:
+    """Two 7 m roads crossing at the origin, each two lanes through it, and the four corners
+    rounded by a right-turn lanelet each (kerb radius 5 m)."""
+    scenario = new(name)
+    ids = iter(range(1, 100))
+    for k in range(4):
+        psi = k * math.pi / 2
+        c, s = math.cos(psi), math.sin(psi)
+        line = centreline(-ARM * c, -ARM * s, psi, [("S", 2 * ARM, 0.0)])
+        scenario.add_objects(lanes(line, [-LANE], next(ids)))
+        # the right turn from the lane heading psi: from (3.5 + kerb) before the centre
+        h = LANE + KERB
+        x0, y0 = -h * c + 0.5 * LANE * s, -h * s - 0.5 * LANE * c  # the lane's centre
+        turn = centreline(x0 - 0.5 * LANE * s, y0 + 0.5 * LANE * c, psi,
+                          [("A", KERB + LANE, -math.pi / 2)])  # fmt: skip
+        scenario.add_objects(lanes(turn, [-LANE], next(ids)))
+    return scenario
+
+
+def _turn(name: str, goal: tuple[float, float, float]):
+    scenario = _intersection(name)
+    start = (0.5 * LANE, -30.0, math.pi / 2)
+    return scenario, problem(start, 7.0, goal)
+
+
+def right_turn():
+    return _turn("RightTurn", (30.0, -0.5 * LANE, 0.0))
+
+
+def left_turn():
+    return _turn("LeftTurn", (-30.0, 0.5 * LANE, math.pi))
+
+
+def staggered():
+    scenario = new("Staggered")
+    line = centreline(0.0, 0.0, 0.0, [("S", 150.0, 0.0)])
+    scenario.add_objects(lanes(line, [0.0, LANE], 1))
+    parked(scenario, 51.4, 1.2, 0.0)  # at the right kerb (y 0.2-2.2)
+    parked(scenario, 76.4, 5.8, 0.0)  # at the left kerb (y 4.8-6.8)
+    return scenario, problem((11.4, 1.75, 0.0), 10.0, (130.0, 1.75, 0.0))
+
+
+ROADS: dict[str, Callable[[], tuple[CRScenario, PlanningProblem]]] = {
+    f.__name__: f
+    for f in (
+        straight3_parked_next,
+        straight3_parked_own,
+        curve2,
+        urban_grid,
+        right_turn,
+        left_turn,
+        highway,
+        staggered,
+    )
+}
+
+
+def write(name: str, folder: Path) -> Path:
+    """The road ``name`` as CommonRoad XML in ``folder`` (commonroad-io's writer)."""
+    scenario, pp = ROADS[name]()
+    path = folder / f"{name}.xml"
+    CommonRoadFileWriter(scenario, PlanningProblemSet([pp]), author="bench", affiliation="agv-mpc",
+                         source="bench/roads.py", tags=set(),
+                         file_format=FileFormat.XML).write_to_file(
+        str(path), OverwriteExistingFile.ALWAYS)  # fmt: skip
+    return path
+
+
+def convert(name: str, folder: Path) -> Path:
+    """Write the road's XML and convert it as ``agv import commonroad`` does; the .toml path."""
+    out = folder / f"{name}.toml"
+    convert_file(write(name, folder), out)
+    return out
+
+
+def run(name: str, mode: str, folder: str | None = None) -> dict[str, object]:
+    """One closed-loop run of the converted road; its outcome and a few summary numbers."""
+    with tempfile.TemporaryDirectory() as tmp:
+        toml = convert(name, Path(folder or tmp))
+        s = Simulation(load(toml), mode).run()
+    keys = ("outcome", "time_to_goal_s", "fallbacks", "replans", "min_clearance_m",
+            "min_speed_mps")  # fmt: skip
+    return {"road": name, "mode": mode, **{k: s.get(k) for k in keys}}
+
+
+def _num(value: object, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def table(rows: list[dict[str, object]]) -> str:
+    """Markdown table: road, mode, outcome, time to goal, fallbacks / replans, min clearance."""
+    lines = [
+        "| road | mode | outcome | time [s] | fallbacks / replans | min clearance [m] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['road']} | {r['mode']} | {r['outcome']} | {_num(r['time_to_goal_s'], '.2f')} |"
+            f" {r['fallbacks']} / {r['replans']} | {_num(r['min_clearance_m'], '.2f')} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--roads", nargs="+", default=list(ROADS), choices=list(ROADS))
+    parser.add_argument("--modes", nargs="+", default=["variable", "constant"])
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, help="keep the XML and .toml files here")
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+    cases = [(road, mode, args.out and str(args.out)) for road in args.roads for mode in args.modes]
+    rows = []
+    with ProcessPoolExecutor(args.workers) as pool:
+        for r in pool.map(run, *zip(*cases, strict=True)):
+            print(json.dumps(r), flush=True)
+            rows.append(r)
+    print(table(rows))
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
