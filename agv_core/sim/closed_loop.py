@@ -23,6 +23,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+import shapely
 
 from agv_core.planning.fallback import MAX_CHAINS
 from agv_core.planning.halfplanes import union_test
@@ -112,6 +113,44 @@ def with_pocket(region: SafeRegion, goal: tuple[float, float], cap: int) -> Safe
     score = direction_score(subs[pocket].centroid - sensor, toward)
     sequences = (RegionSequence(paths[pocket], score), *region.sequences)
     return replace(region, sequences=sequences[:cap])
+
+
+def with_target(
+    region: SafeRegion, target: tuple[float, float], tolerance: float, cap: int
+) -> SafeRegion:
+    """``region`` with, ranked first, the fewest-phase sequence into the sub-region nearest the
+    target (the goal itself, not the aim point beyond it), if that sub-region lies within the
+    goal's ``tolerance`` of it and no sequence offered passes through it (at most ``cap``
+    sequences in all).
+
+    The OCP aims at a point one LIDAR range beyond the target (``Simulation.goal``): a plan
+    that ends 50 m ahead 2 m to one side is 0.02 m farther from it, so the sequences' end
+    sub-regions decide on which side the truck passes the target. On a road that ends a
+    little past the goal, the pocket (``with_pocket``) is the deepest closed sub-region, which
+    may lie across the road from a target on the edge of the safe area: the truck passes the
+    goal outside its tolerance and stops at the road's end. Of sub-regions as near, the one
+    with the fewest sub-regions to it, then the largest, is taken."""
+    if region.first is None:
+        return region
+    subs = region.sub_regions
+    paths = shortest_paths([sub.neighbours for sub in subs], region.first)
+    point = shapely.Point(*target)
+    near = {i: shapely.Polygon(subs[i].vertices).distance(point) for i in paths}
+    best = min(near.values())
+    if best > tolerance:
+        return region
+    close = [i for i, d in near.items() if d <= best + 1e-6]
+    i = min(close, key=lambda i: (len(paths[i]), -subs[i].area, i))
+    if any(i in q.indices for q in region.sequences):
+        return region
+    score = direction_score(subs[i].centroid - np.array(region.sensor[:2]), _unit(target, region))
+    sequences = (RegionSequence(paths[i], score), *region.sequences)
+    return replace(region, sequences=sequences[:cap])
+
+
+def _unit(target: tuple[float, float], region: SafeRegion) -> np.ndarray:
+    d = np.asarray(target, float) - np.array(region.sensor[:2])
+    return d / max(float(np.hypot(*d)), 1e-9)
 
 
 def braking_room(region: SafeRegion, cap: int = MAX_CHAINS) -> BrakingRoom:
@@ -331,7 +370,9 @@ class Simulation:
         0.5 and 0.3 U that point better towards the goal (``with_slower``), ranked after them
         (the OCP's lift-off and envelope constraints then decide whether braking into one of
         them works); and, first, the sequence into the closed sub-region that reaches farthest
-        towards the goal, if it reaches farther than all their openings (``with_pocket``).
+        towards the goal, if it reaches farther than all their openings (``with_pocket``);
+        and, before all, the sequence into the sub-region at the target, once one lies within
+        the goal's tolerance of it and no sequence passes through it (``with_target``).
         """
         goal = (self.goal.x, self.goal.y)
         previous = self.planner.previous
@@ -344,7 +385,9 @@ class Simulation:
                 break
             slower = process(sensed, self.region_settings, goal=goal, speed=U * f, accel=accel)
             region = with_slower(region, slower, self.region_settings.max_sequences)
-        return with_pocket(region, goal, self.region_settings.max_sequences)
+        region = with_pocket(region, goal, self.region_settings.max_sequences)
+        g = self.scenario.goal
+        return with_target(region, (g.x, g.y), g.tolerance, self.region_settings.max_sequences)
 
     def _plan(self, state: PlantState, region: SafeRegion) -> Plan:
         previous = self.planner.previous
