@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+from pool import run_cases
 
 from agv_core.planning.footprint import FOOTPRINTS
 from agv_core.planning.settings import PlannerSettings
@@ -119,14 +119,7 @@ def main() -> None:
             args.low_speed_models,
         )
     ]  # fmt: skip
-    rows = []
-    with ProcessPoolExecutor(args.workers) as pool:
-        for r in pool.map(run, *zip(*cases, strict=True)):
-            print(json.dumps(r), flush=True)
-            rows.append(r)
-    print(table(rows))
-    if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
+    run_cases(run, cases, args.workers, table, args.json)
 
 
 if __name__ == "__main__":

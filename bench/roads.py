@@ -29,12 +29,10 @@ prints one JSON line per run and the Markdown table of docs/benchmark.md, "Roads
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import tempfile
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -54,6 +52,7 @@ from commonroad.scenario.obstacle import ObstacleType, StaticObstacle
 from commonroad.scenario.scenario import Scenario as CRScenario
 from commonroad.scenario.scenario import ScenarioID
 from commonroad.scenario.state import CustomState, InitialState
+from pool import run_cases
 
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.scenario import load
@@ -324,14 +323,7 @@ def main() -> None:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     cases = [(road, mode, args.out and str(args.out)) for road in args.roads for mode in args.modes]
-    rows = []
-    with ProcessPoolExecutor(args.workers) as pool:
-        for r in pool.map(run, *zip(*cases, strict=True)):
-            print(json.dumps(r), flush=True)
-            rows.append(r)
-    print(table(rows))
-    if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
+    run_cases(run, cases, args.workers, table, args.json)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,92 @@
+"""A converted road in the closed loop: a three-lane road 10.5 m wide with a car parked in the
+truck's own lane, built with commonroad-io's API, converted by ``agv import commonroad`` and
+driven with variable speed (bench/roads.py, ``straight3_parked_own``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import box
+
+pytest.importorskip("commonroad")
+
+from commonroad.common.common_lanelet import LaneletType
+from commonroad.common.file_writer import CommonRoadFileWriter
+from commonroad.common.util import AngleInterval, FileFormat, Interval
+from commonroad.common.writer.file_writer_interface import OverwriteExistingFile
+from commonroad.geometry.obstacle_shapes.rect_obstacle_shape import RectObstacleShape
+from commonroad.geometry.occupancy.rect_occupancy import RectOccupancy
+from commonroad.planning.goal import GoalRegion
+from commonroad.planning.planning_problem import PlanningProblem, PlanningProblemSet
+from commonroad.scenario.lanelet import Lanelet
+from commonroad.scenario.obstacle import ObstacleType, StaticObstacle
+from commonroad.scenario.scenario import Scenario as CRScenario
+from commonroad.scenario.scenario import ScenarioID
+from commonroad.scenario.state import CustomState, InitialState
+
+from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.scenario import load
+from tests.cli import agv
+
+LANE = 3.5  # [m]
+LENGTH = 160.0  # [m]
+CAR = (61.7, 0.0)  # the parked car's centre, 4.5 x 2 m, in the truck's lane
+START_X, GOAL_X = 16.7, 140.0  # the front axle's start and the goal, both on y = 0
+SPEED = 22.0  # [m/s]
+
+
+def _lane(lanelet_id: int, y0: float) -> Lanelet:
+    xs = np.linspace(0.0, LENGTH, 9)
+    line = lambda y: np.column_stack([xs, np.full_like(xs, y)])  # noqa: E731
+    return Lanelet(line(y0 + LANE), line(y0 + LANE / 2), line(y0), lanelet_id,
+                   lanelet_type={LaneletType.URBAN})  # fmt: skip
+
+
+def _xml(path):
+    scenario = CRScenario(0.1, ScenarioID(map_name="Straight3Own", map_id=1))
+    scenario.add_objects([_lane(k + 1, -1.75 + k * LANE) for k in range(3)])
+    scenario.add_objects(
+        StaticObstacle(
+            scenario.generate_object_id(),
+            ObstacleType.PARKED_VEHICLE,
+            RectObstacleShape(width=2.0, length=4.5),
+            InitialState(time_step=0, position=np.array(CAR), orientation=0.0),
+        )
+    )
+    initial = InitialState(
+        time_step=0, position=np.array([START_X - 1.4, 0.0]), orientation=0.0, velocity=SPEED,
+        acceleration=0.0, yaw_rate=0.0, slip_angle=0.0,
+    )  # fmt: skip
+    region = RectOccupancy(rect_center=shapely.Point(GOAL_X, 0.0), width=LANE, length=10.0,
+                           orientation=0.0)  # fmt: skip
+    reach = CustomState(time_step=Interval(50, 300), position=region,
+                        orientation=AngleInterval(-0.3, 0.3))  # fmt: skip
+    goal = GoalRegion([reach])
+    CommonRoadFileWriter(
+        scenario, PlanningProblemSet([PlanningProblem(1, initial, goal)]), author="tests",
+        affiliation="agv-mpc", source="hand-made", tags=set(), file_format=FileFormat.XML,
+    ).write_to_file(str(path), OverwriteExistingFile.ALWAYS)  # fmt: skip
+    return path
+
+
+def test_variable_speed_passes_a_car_parked_in_its_lane(tmp_path):
+    out = tmp_path / "road.toml"
+    result = agv("import", "commonroad", str(_xml(tmp_path / "road.xml")), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    sim = Simulation(load(out), "variable")
+    summary = sim.run()
+    assert summary["outcome"] == "reached"
+    assert summary["min_clearance_m"] > 0.0
+    # the car blocks the truck's lane from y = -1 to 1: the truck's front axle (its body
+    # 2.2 m wide) went round it, more than 1 + 1.1 m off the lane's centre beside it
+    x, y = (np.array(sim.trace.column(c)) for c in ("x", "y"))
+    beside = np.abs(x - CAR[0]) <= 2.25
+    assert beside.any() and np.min(np.abs(y[beside])) > 1.0 + 1.1
+    # on the road: 10.5 m wide, y in [-1.75, 8.75]
+    assert np.all((y > -1.75) & (y < 8.75))
+    # no faster than the truck's U_max = 29 m/s over the 123.3 m from start to goal
+    assert summary["time_to_goal_s"] >= math.hypot(GOAL_X - START_X, 0.0) / 29.0
+    assert box(0.0, -1.75, LENGTH, 8.75).contains(shapely.Point(x[-1], y[-1]))
