@@ -83,6 +83,7 @@ def legend_entries() -> tuple[tuple[str, str], ...]:
         (_region("opening"), "feasible opening"),
         (_region("infeasible"), "infeasible opening"),
         (_region("chosen"), "the chosen sequence"),
+        (_swatch(style.OUTLINE, "line"), "sub-region outline"),
         (_speed_bar(), "chosen trajectory, by planned speed"),
         (_swatch(lines["other"][0], "line"), "other successful candidates"),
         (_swatch(lines["failed"][0], "line"), "failed candidates"),

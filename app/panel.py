@@ -38,6 +38,10 @@ RUN_BUTTONS = ("Play", "Pause", "Step", "Reset")
 RESIZE_BUTTONS = ("Shrink", "Grow")
 SPEED_RANGE = (0.25, 4.0, 0.25)  # playback speed: low, high, step
 U_THRESHOLD_RANGE = (5.0, 29.0, 0.5)
+SPEED_HINT = (
+    "Simulated seconds per wall-clock second: 2 plays the run twice as fast, as far as the "
+    "planner keeps up (the readout says when it does not). Default 1."
+)
 RAYS_HINT = (
     "some: every 8th ray, and a dot where a ray hits; all: every ray; hits: the rays that hit; "
     "off: none"
@@ -170,7 +174,7 @@ class Panel:
                 hint="This run's trace.csv, summary.json and figures.png, as agv simulate writes",
             )
             run.on_click(self._on(lambda n, e: actions.download_run(e.client, n)))
-            self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0)
+            self.speed = gui.add_slider("Playback speed", *SPEED_RANGE, 1.0, hint=SPEED_HINT)
             self._checked(
                 self.speed,
                 lambda v: in_range("Playback speed", v, *SPEED_RANGE[:2]),
