@@ -73,6 +73,16 @@ def _answers(port: int) -> bool:
         return False
 
 
+# Set when the panel (not the page's own placeholder, #agv-loading) says it is loading.
+PANEL_LOADING = f"""(() => {{
+  window.__panelLoading = false;
+  new MutationObserver(() => {{
+    if (!document.getElementById('agv-loading') && document.body
+        && document.body.innerText.includes({LOADING!r})) window.__panelLoading = true;
+  }}).observe(document.documentElement, {{childList: true, subtree: true, characterData: true}});
+}})();"""
+
+
 def test_serve_prints_only_its_own_url_line_once_the_page_is_ready():
     process = subprocess.Popen(
         [AGV, "serve", "--port", "0"],
@@ -86,9 +96,24 @@ def test_serve_prints_only_its_own_url_line_once_the_page_is_ready():
             "agv serve: paper_s1 (variable speed, work budget) at http://127.0.0.1:"
         )
         url = line.rsplit(" ", 1)[1].strip()
-        with urllib.request.urlopen(url, timeout=30) as response:  # ready when printed
-            page = response.read().decode()
-        assert f"<title>{TITLE}</title>" in page and LOADING in page
+        with sync_playwright() as p:  # opened at once, as a user clicks the printed URL
+            browser = launch(p)
+            page = browser.new_page(viewport={"width": 640, "height": 400})
+            page.add_init_script(PANEL_LOADING)
+            page.goto(url)
+            # The panel comes with the hint, and never said it was still loading: the scene
+            # was ready before the URL was printed (a URL printed early shows the panel's
+            # "Loading the planner..." until the first scene is drawn).
+            page.get_by_text(HINT).wait_for(state="visible", timeout=60000)
+            assert page.title() == TITLE
+            assert page.evaluate("() => window.__panelLoading") is False
+            page.wait_for_function(
+                "() => '/truck' in window.__viserMutable.nodeRefFromName", timeout=60000
+            )
+            browser.close()
+        with urllib.request.urlopen(url, timeout=30) as response:
+            html = response.read().decode()
+        assert f"<title>{TITLE}</title>" in html and LOADING in html
     finally:
         process.terminate()
         process.wait(timeout=30)

@@ -5,8 +5,11 @@ Software WebGL renders a few frames a second, so the page is small and every wai
 condition, never a fixed sleep.
 """
 
+import io
 import json
 import zipfile
+
+import matplotlib.image
 
 import numpy as np
 import pytest
@@ -17,7 +20,8 @@ from agv_core.sim.scenario import load
 from app import style
 from app.catalogue import DEFAULT_SCENARIO
 from app.headless import launch, next_frames, open_planner
-from app.legend import legend_entries
+from app.legend import WEIGHT_MEANINGS, legend_entries
+from app.panel import WEIGHT_SLIDERS
 from app.runner import WEB_PLANNER
 from app.server import PlannerApp
 from tests.browser.test_web_planner import (
@@ -63,6 +67,7 @@ def test_the_legend_names_every_colour(session):
         "feasible opening",
         "infeasible opening",
         "the chosen sequence",
+        "sub-region outline",
         "chosen trajectory, by planned speed",
         "failed candidates",
         "ghost: the baseline run's path",
@@ -71,17 +76,35 @@ def test_the_legend_names_every_colour(session):
     page.get_by_text("Legend", exact=True).click()  # fold it again for the other tests
 
 
-def test_a_slider_shows_what_it_weighs_its_equation_and_default(session):
+def slider_tooltips() -> dict[str, tuple[str, ...]]:
+    """For every slider of the panel (the label it is found by): what its tooltip must say."""
+    tips = {
+        "Playback speed": ("Simulated seconds per wall-clock second", "Default 1"),
+        "Replanning cycle": ("recorded replanning cycle", "the right end is live"),
+        "U_threshold": ("U_T <= U_threshold", "Eq. 11", "Default"),
+    }
+    for w in WEIGHT_SLIDERS:
+        meaning, equation = WEIGHT_MEANINGS[w.name]
+        tips[w.name] = (meaning, equation, f"Default {getattr(Weights(), w.name):g}")
+    return tips
+
+
+def test_every_slider_shows_a_tooltip_of_what_it_sets(session):
     _, page = session
-    assert page.evaluate(SLIDER_NEAR_LABEL, "w_goal")
-    page.locator("[data-test-slider='w_goal']").hover()
-    tooltip = page.get_by_role("tooltip")
-    tooltip.wait_for(state="visible", timeout=30000)
-    text = tooltip.inner_text()
-    assert "s_T/s_0" in text and "Eq. (26), (27)" in text
-    assert f"Default {Weights().w_goal:g}" in text
-    page.mouse.move(1, 1)
-    tooltip.wait_for(state="hidden", timeout=30000)
+    assert slider_tooltips()["w_goal"][1:] == ("Eq. (26), (27)", "Default 1")  # the paper's
+    for label, needed in slider_tooltips().items():
+        assert page.evaluate(SLIDER_NEAR_LABEL, label), label
+        slider = page.locator(f"[data-test-slider='{label}']")
+        slider.scroll_into_view_if_needed()
+        slider.hover()
+        tooltip = page.get_by_role("tooltip")
+        tooltip.wait_for(state="visible", timeout=30000)
+        text = tooltip.inner_text()
+        for part in needed:
+            assert part in text, (label, part, text)
+        page.mouse.move(1, 1)
+        tooltip.wait_for(state="hidden", timeout=30000)
+    assert page.locator("[role=slider]").count() == len(slider_tooltips())  # none left out
 
 
 RAY_COUNT = """() => {
@@ -99,19 +122,74 @@ def choose(page, label: str, option: str) -> None:
     page.get_by_role("option", name=option, exact=True).click()
 
 
+HIT_DOTS = """() => {
+  const o = window.__viserMutable.nodeRefFromName['/lidar/hits'];
+  const out = {n: -1, below: 0, red: 0};
+  if (o) o.traverse(c => {
+    const p = c.geometry && c.geometry.attributes.position;
+    if (!p || !c.isPoints) return;
+    out.n = p.count;
+    for (let i = 0; i < p.count; i++) if (p.getZ(i) < 0) out.below++;
+  });
+  return out;
+}"""
+RAY_COLOURS = """() => {
+  const o = window.__viserMutable.nodeRefFromName['/lidar/rays'];
+  const seen = new Set();
+  if (o) o.traverse(c => {
+    const a = c.geometry && c.geometry.attributes.instanceColorStart;
+    if (a) for (let i = 0; i < a.count; i++)
+      seen.add([a.getX(i), a.getY(i), a.getZ(i)].map(v => Math.round(v * 255)).join());
+  });
+  return [...seen];
+}"""
+
+
 def test_rays_show_some_by_default_and_all_hits_or_none_on_request(session):
     app, page = session
+    for _ in range(8):  # the walls ahead come in range after a few cycles
+        if app.runner.view().frame.scan.hit.sum() >= 2:
+            break
+        step_and_wait(app, page)
     scan = app.runner.view().frame.scan
-    n = len(scan.angles)
+    n, hits = len(scan.angles), int(scan.hit.sum())
+    assert 2 <= hits < n
     some = len(range(0, n, 8))
     page.wait_for_function(f"() => ({RAY_COUNT})() === {some}", timeout=60000)
+    # some: a dot at every hit, the rays that hit among the decimated ones too
+    dots = f"() => {{ const d = ({HIT_DOTS})(); return d.n === {hits} && d.below === 0; }}"
+    page.wait_for_function(dots, timeout=60000)
     choose(page, "LIDAR rays", "all")
     page.wait_for_function(f"() => ({RAY_COUNT})() === {n}", timeout=60000)
+    assert sorted(page.evaluate(RAY_COLOURS)) == sorted(
+        ",".join(map(str, c)) for c in (style.RAY_HIT, style.RAY_MISS)
+    )
+    choose(page, "LIDAR rays", "hits")
+    page.wait_for_function(f"() => ({RAY_COUNT})() === {hits}", timeout=60000)
+    assert page.evaluate(RAY_COLOURS) == [",".join(map(str, style.RAY_HIT))]  # hits only
+    page.wait_for_function(dots, timeout=60000)
     choose(page, "LIDAR rays", "off")
     page.wait_for_function(f"() => ({RAY_COUNT})() === 1", timeout=60000)  # one empty segment
+    page.wait_for_function(f"() => ({HIT_DOTS})().below === 1", timeout=60000)  # none shown
     assert app.scene.rays.points.shape[0] == 1 and not app.scene.rays.points.any()
     choose(page, "LIDAR rays", "some")
     page.wait_for_function(f"() => ({RAY_COUNT})() === {some}", timeout=60000)
+
+
+GIZMO_SPAN = """(name) => {
+  const o = window.__viserMutable.nodeRefFromName[name];
+  o.updateMatrixWorld(true);
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  o.traverse(c => {
+    if (c.type !== 'Line2') return;
+    const a = c.geometry.attributes.instanceStart;
+    for (let i = 0; i < a.count; i++) {
+      const v = c.localToWorld(o.position.clone().set(a.getX(i), a.getY(i), a.getZ(i)));
+      v.toArray().forEach((x, k) => { lo[k] = Math.min(lo[k], x); hi[k] = Math.max(hi[k], x); });
+    }
+  });
+  return Math.max(...hi.map((h, k) => h - lo[k]));
+}"""  # [m] the largest extent of a gizmo's handles in the world
 
 
 def test_gizmos_show_only_in_the_edit_field_mode(session):
@@ -121,6 +199,9 @@ def test_gizmos_show_only_in_the_edit_field_mode(session):
     choose(page, "Edit field", "move")
     page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
     moving = page.evaluate(GIZMO_LINES, "/obstacles/o0")
+    # Larger than the obstacle it moves (o0 is 20 m x 15 m), so that its arrows and square
+    # stand out in Top view; viser's default gizmo (scale 1) spans about a metre.
+    assert page.evaluate(GIZMO_SPAN, "/obstacles/o0") > 20.0
     choose(page, "Edit field", "turn")
     page.wait_for_function(
         f"(name) => ({GIZMO_LINES})(name) > 0 && ({GIZMO_LINES})(name) !== {moving}",
@@ -190,6 +271,16 @@ def test_top_view_shows_the_whole_field_and_chase_follows_while_stepping(session
     page.get_by_role("button", name="Chase").click()
 
 
+HAS = "(name) => name in window.__viserMutable.nodeRefFromName"
+AHEAD_OF_TRUCK = """(name) => {
+  const m = window.__viserMutable.nodeRefFromName;
+  const o = m[name].position, t = m['/truck'].position, q = m['/truck'].quaternion;
+  const yaw = Math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z));
+  const dx = o.x - t.x, dy = o.y - t.y;  // a node's own position is in the scene's axes
+  return [dx * Math.cos(yaw) + dy * Math.sin(yaw), dx * Math.sin(yaw) - dy * Math.cos(yaw)];
+}"""  # (ahead, to the right) of the truck's heading [m]
+
+
 def test_an_edit_shows_in_the_dropdown_and_picking_the_name_again_reloads_it(session):
     app, page = session
     dropdown = page.get_by_label("Scenario", exact=True)
@@ -197,6 +288,13 @@ def test_an_edit_shows_in_the_dropdown_and_picking_the_name_again_reloads_it(ses
     page.get_by_role("button", name="Add obstacle").click()
     wait_for(lambda: len(app.runner.scenario.obstacles) == 4, what="the added obstacle")
     wait_for(lambda: dropdown.input_value() == "paper_s1 (edited)", what="the edit to show")
+    # Where the page draws it: ahead of the truck as the page draws that, in free space.
+    page.wait_for_function(HAS, arg="/obstacles/o3/prism", timeout=60000)
+    ahead, right = page.evaluate(AHEAD_OF_TRUCK, "/obstacles/o3")
+    assert 40.0 <= ahead <= 110.0 and abs(right) <= 20.0  # the truck is about 5 m long
+    added = app.runner.scenario.obstacles[3].polygon()
+    for other in app.runner.scenario.obstacles[:3]:
+        assert added.distance(other.polygon()) >= 3.0  # clear of every other one
     page.get_by_role("button", name="Undo last edit").click()
     wait_for(lambda: len(app.runner.scenario.obstacles) == 3, what="the undo")
     page.get_by_role("button", name="Add obstacle").click()
@@ -383,6 +481,29 @@ def test_a_clicked_obstacle_grows_with_the_button(session):
     )
     page.get_by_role("button", name="Undo last edit").click()
     wait_for(lambda: app.runner.scenario == load(DEFAULT_SCENARIO), 60, "the undo")
+    # Grown on and on, o0 (140 m ahead of the start) reaches the truck: that edit is refused
+    # with a notification in the page, and the field stays as it was.
+    page.get_by_text("Selected obstacle: none").wait_for(timeout=60000)
+    page.mouse.click(x, y)  # the undo took the grown one away: select o0 again
+    page.get_by_text("Selected obstacle: 0").wait_for(timeout=60000)
+    refused = page.locator(".mantine-Notification-root", has_text="Resize refused")
+    for _ in range(25):  # 1.25 ** 25: far more than o0 needs to reach the truck
+        area = app.runner.scenario.world().obstacles[0].area
+        page.get_by_role("button", name="Grow").click()
+        wait_for(
+            lambda a=area: (
+                refused.count() > 0 or app.runner.scenario.world().obstacles[0].area > a * 1.5
+            ),
+            60,
+            "a grow or its refusal",
+        )
+        if refused.count():
+            break
+    refused.first.wait_for(state="visible", timeout=30000)
+    assert "truck" in refused.first.inner_text()  # why: on the truck
+    assert app.runner.scenario.world().obstacles[0].area == pytest.approx(area)
+    choose(page, "Scenario", "paper_s1")  # as loaded
+    wait_for(lambda: app.runner.scenario == load(DEFAULT_SCENARIO), 60, "paper_s1 to reload")
     page.get_by_role("button", name="Chase").click()
     page.set_viewport_size({"width": 800, "height": 600})
 
@@ -422,7 +543,13 @@ def test_clicking_a_candidate_shows_its_cost_terms_in_the_why_panel(session):
     page.get_by_text(f"Clicked candidate {sequence}").wait_for(timeout=60000)
     for term in ("goal distance w_goal s_T/s_0", "lift-off w_I1 I1", "sum: J"):
         page.get_by_role("cell", name=term, exact=True).wait_for(timeout=30000)
-    page.get_by_text(f"cycle {view.record.index}, replan at t = {view.frame.t_start:.1f} s")
+    page.get_by_text(
+        f"cycle {view.record.index}, replan at t = {view.frame.t_start:.1f} s"
+    ).first.wait_for(timeout=30000)
+    c = plan.candidates[k]
+    solve = f"IPOPT {c.status}, {c.iterations} iterations, {c.solve_time_s * 1e3:.0f} ms"
+    page.get_by_text(solve).first.wait_for(timeout=30000)  # its status and solve time
+    assert c.iterations > 0 and c.solve_time_s > 0.0
     page.wait_for_function("() => '/why/clicked' in window.__viserMutable.nodeRefFromName")
     page.get_by_text("Why this plan", exact=True).click()
     page.get_by_role("button", name="Chase").click()
@@ -460,3 +587,172 @@ def test_space_plays_and_pauses_s_steps_and_r_resets(session):
     page.keyboard.press("Control+k")  # viser's command palette lists them
     page.get_by_text("Play / Pause", exact=True).wait_for(timeout=30000)
     page.keyboard.press("Escape")
+
+
+# A truck at 20 m/s with a wall across its way 25 m ahead: stopping takes U^2 / 2a = 43 m at
+# its largest deceleration (4.7 m/s^2, agv_core/sim/truck.py), so no plan is feasible
+# (fallback) and it collides.
+WALL_AHEAD = """name = "wall_ahead"
+
+[start]
+x = 0.0
+y = 0.0
+heading_deg = 0.0
+speed = 20.0
+
+[goal]
+x = 200.0
+y = 0.0
+approach_deg = 0.0
+tolerance = 5.0
+
+[[obstacles]]
+polygon = [[25.0, -60.0], [30.0, -60.0], [30.0, 60.0], [25.0, 60.0]]
+
+[sim]
+max_time = 20.0
+"""
+# A goal 70 m ahead and 8 m to the left of a truck at 20 m/s: reached in about 3 s, steering.
+SHORT = """name = "short"
+
+[start]
+x = 0.0
+y = 0.0
+heading_deg = 0.0
+speed = 20.0
+
+[goal]
+x = 70.0
+y = 8.0
+approach_deg = 0.0
+tolerance = 5.0
+
+[sim]
+max_time = 20.0
+"""
+TIMELINE_MARKS = """() => {
+  const s = document.querySelector("[data-test-slider='Replanning cycle']");
+  let e = s;
+  while (e && !e.querySelector('[class*=markLabel]')) e = e.parentElement;
+  return e ? [...e.querySelectorAll('[class*=markLabel]')].map(m => m.textContent) : [];
+}"""
+
+
+def upload(app, page, tmp_path, name: str, text: str) -> None:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    page.set_input_files("input[type=file]", str(path))
+    wait_for(lambda: app.runner.sim.scenario.name == name, 60, f"{name} to load")
+
+
+def test_an_event_is_marked_on_the_timeline_and_pauses_with_a_notification(session, tmp_path):
+    app, page = session
+    upload(app, page, tmp_path, "wall_ahead", WALL_AHEAD)
+    assert page.get_by_label("Pause on events").is_checked()  # on by default
+    page.get_by_role("button", name="Play", exact=True).click()
+    paused = page.locator(".mantine-Notification-root", has_text="Paused")
+    paused.first.wait_for(state="visible", timeout=60000)
+    text = paused.first.inner_text()
+    assert "fallback at t = 0.0 s (cycle 0, marked on the Timeline)" in text, text
+    assert not app.runner.playing
+    for _ in range(10):  # Play goes on, to the next event, until the run ends
+        if app.runner.sim.outcome != "running":
+            break
+        page.get_by_role("button", name="Play", exact=True).click()
+        wait_for(lambda: not app.runner.playing, 120, "the next pause")
+    assert app.runner.sim.outcome == "collision"
+    n = len(app.runner.records())
+    assert page.evaluate(SLIDER_NEAR_LABEL, "Replanning cycle")
+    page.wait_for_function(f"() => ({TIMELINE_MARKS})().length === {n}", timeout=60000)
+    assert page.evaluate(TIMELINE_MARKS) == ["F"] * (n - 1) + ["C"]  # every cycle fell back
+    page.get_by_text("collision at t = ").first.wait_for(timeout=30000)  # the note lists it
+    choose(page, "Scenario", "paper_s1")
+    wait_for(lambda: app.runner.sim.scenario.name == "paper_s1", 60, "paper_s1")
+
+
+WHEELS = """() => {
+  const m = window.__viserMutable.nodeRefFromName;
+  return ['wheel_fl', 'wheel_rl'].map(w => m['/truck/' + w].quaternion.toArray());
+}"""  # three.js (x, y, z, w), each wheel's turn in the truck's own (scene) axes
+
+
+def _rotate(q, v) -> np.ndarray:
+    """``v`` turned by the unit quaternion ``q`` = (x, y, z, w)."""
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    return 2 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * np.asarray(v) + 2 * w * np.cross(u, v)
+
+
+def wheels_as_shown(app, page) -> list:
+    """The front-left and rear-left wheels' turns once the page shows what the server sent."""
+    sent = [np.roll(app.scene.truck.frames[w].wxyz, -1) for w in ("wheel_fl", "wheel_rl")]
+    wait_for(lambda: np.allclose(page.evaluate(WHEELS), sent, atol=1e-5), 60, "the wheels drawn")
+    return page.evaluate(WHEELS)
+
+
+PLOT_COLOURS = {"U": (255, 0, 0), "baseline": style.GHOST, "planned": (255, 120, 0)}
+
+
+def speed_plot_pixels(page) -> dict[str, int]:
+    """How many pixels of the speed plot's canvas show each line's colour, and how many dark
+    pixels (text) its axis-label margins hold: left of the y ticks and under the x ticks."""
+    plot = page.locator(".uplot", has_text="Speed")
+    canvas = plot.locator("canvas")
+    image = matplotlib.image.imread(io.BytesIO(canvas.screenshot()), format="png")[..., :3]
+    counts = {
+        name: int(np.sum(np.all(np.abs(image * 255 - colour) < 40, axis=-1)))
+        for name, colour in PLOT_COLOURS.items()
+    }
+    box, over = canvas.bounding_box(), plot.locator(".u-over").bounding_box()
+    left = int(over["x"] - box["x"]) - 50  # the y axis' ticks are 50 px wide
+    below = int(over["y"] + over["height"] - box["y"]) + 50
+    dark = np.all(image < 0.5, axis=-1)
+    counts["y label"] = int(dark[:, : max(left, 0)].sum())
+    counts["x label"] = int(dark[below:, :].sum())
+    return counts
+
+
+def play_until(app, condition, what: str) -> None:
+    app.runner.play()
+    wait_for(condition, 120, what)
+    app.runner.pause()
+    wait_for(lambda: not app.runner.playing, 30, "the pause")
+
+
+def test_wheels_steer_and_spin_and_a_baseline_is_compared_in_the_plot_and_readout(
+    session, tmp_path
+):
+    app, page = session
+    upload(app, page, tmp_path, "short", SHORT)
+    # Playing, the truck steers left towards the goal and its wheels spin.
+    play_until(app, lambda: abs(app.runner.view().state.delta) > np.radians(0.8), "a steer")
+    front, rear = wheels_as_shown(app, page)
+    delta = app.runner.view().state.delta
+    axle = _rotate(front, [0.0, 1.0, 0.0])  # a wheel's axle is its y axis
+    assert np.arctan2(-axle[0], axle[1]) == pytest.approx(delta, abs=1e-4)  # steered by delta
+    assert _rotate(rear, [0.0, 1.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-6)
+    play_until(app, lambda: app.runner.view().t > 1.5, "more driving")
+    _, rear_later = wheels_as_shown(app, page)
+    assert _rotate(rear_later, [0.0, 1.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-6)
+    assert not np.allclose(rear_later, rear, atol=1e-3)  # spun about its axle (rear: no steer)
+    play_until(app, lambda: app.runner.sim.outcome != "running", "the goal")
+    assert app.runner.sim.outcome == "reached"
+    page.get_by_role("button", name="Keep as baseline").click()
+    wait_for(lambda: app.runner.baseline is not None, 60, "the baseline")
+    kept = app.runner.baseline.time_to_goal
+    assert 2.0 < kept < 4.5  # about 65 m at 20 m/s
+    page.get_by_role("button", name="Reset").click()
+    wait_for(lambda: not app.runner.records(), 60, "the new run")
+    # Mid-run the speed plot shows this run's speed, the baseline's (the same run: drawn over
+    # it) and the chosen plan's ahead of the present; its axes are labelled.
+    play_until(app, lambda: app.runner.view().t > 1.0, "half the run")
+    wait_for(lambda: all(n > 20 for n in speed_plot_pixels(page).values()), 60, "the speed lines")
+    for label in ("t [s]", "U [m/s]", "baseline U [m/s]", "planned U [m/s]"):
+        page.get_by_text(label, exact=True).first.wait_for(timeout=30000)  # in its legend
+    play_until(app, lambda: app.runner.sim.outcome != "running", "the goal again")
+    # The same field, mode and settings under the work budget: the same run, to the step.
+    page.get_by_text(
+        f"reached the goal at {kept:.1f} s; this run {kept:.1f} s (+0.0 s)"
+    ).first.wait_for(timeout=60000)
+    choose(page, "Scenario", "paper_s1")
+    wait_for(lambda: app.runner.sim.scenario.name == "paper_s1", 60, "paper_s1")
