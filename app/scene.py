@@ -126,7 +126,7 @@ class Scene:
         self.drawn: tuple[Obstacle, ...] = ()
         self.ground = None
         self.goal = None
-        self._drawn_cycle: tuple[int, bool] | None = None
+        self._drawn_cycle: tuple[int, int, bool] | None = None  # (run, cycle, replay)
         self._path_t = -1.0
         self._field_key: tuple | None = None
 
@@ -322,8 +322,10 @@ class Scene:
             self._ghost_of = view.baseline
             path = view.baseline.path if view.baseline is not None else ()
             self.ghost.points = geo.path_segments(np.array(path, dtype=float).reshape(-1, 2), 0.12)
-        if view.frame is not None and (view.cycle, view.replay) != self._drawn_cycle:
-            self._drawn_cycle = (view.cycle, view.replay)
+        # The run too: a new run (Reset, a scenario) counts its cycles from 0 again.
+        drawn = (view.run, view.cycle, view.replay)
+        if view.frame is not None and drawn != self._drawn_cycle:
+            self._drawn_cycle = drawn
             self._show_frame(view)
 
     def _show_frame(self, view: View) -> None:

@@ -39,7 +39,9 @@ def test_every_cycle_is_recorded_and_can_be_shown_again(app):
     assert shown.history[-1] == first and shown.history[0] == records[0].states[0]
     # the draw thread draws the recorded cycle (a tick that took the live view before
     # show_record draws that first)
-    wait_for(lambda: app.scene._drawn_cycle == (1, True), what="the recorded cycle drawn")
+    wait_for(
+        lambda: app.scene._drawn_cycle == (app.runner.run, 1, True), what="the recorded cycle drawn"
+    )
     wait_for(lambda: "replaying" in app.panel.timeline_note.content, what="the replay note")
     with pytest.raises(ValueError):
         app.runner.show_record(3)
@@ -66,6 +68,21 @@ def test_the_history_is_bounded_and_starts_over_with_the_run(app):
     wait_for(lambda: not app.runner.records(), what="the records to start over")
     app.runner.step()
     wait_for(lambda: len(app.runner.records()) == 1, 60, "the first record of the new run")
+
+
+def test_a_new_run_draws_its_cycles_though_the_old_one_had_as_many(app):
+    steps(app, 1)
+    old = app.runner.run
+    app.draw()
+    assert app.scene._picked_of == (old, 0)
+    app.runner.reset()
+    wait_for(lambda: app.runner.run == old + 1, what="the new run")
+    steps(app, 1)  # cycle 1 again, of the new run: its scan, candidates and their click bands
+    app.draw()
+    new = app.runner.records()[0]
+    assert app.scene._drawn_cycle == (old + 1, 1, False)
+    assert app.scene._picked_of == (old + 1, 0)  # a click names this run's cycle 0
+    assert app.runner.record_of(old + 1, 0) is new
 
 
 def test_events_are_read_from_the_cycle():

@@ -10,13 +10,13 @@ import json
 import zipfile
 
 import matplotlib.image
-
 import numpy as np
 import pytest
 from playwright.sync_api import sync_playwright
 
 from agv_core.planning.settings import Weights
 from agv_core.sim.scenario import load
+from agv_core.vehicle.params import VehicleParams
 from app import style
 from app.catalogue import DEFAULT_SCENARIO
 from app.headless import launch, next_frames, open_planner
@@ -182,11 +182,11 @@ GIZMO_SPAN = """(name) => {
   const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
   o.traverse(c => {
     if (c.type !== 'Line2') return;
-    const a = c.geometry.attributes.instanceStart;
-    for (let i = 0; i < a.count; i++) {
-      const v = c.localToWorld(o.position.clone().set(a.getX(i), a.getY(i), a.getZ(i)));
-      v.toArray().forEach((x, k) => { lo[k] = Math.min(lo[k], x); hi[k] = Math.max(hi[k], x); });
-    }
+    for (const a of [c.geometry.attributes.instanceStart, c.geometry.attributes.instanceEnd])
+      for (let i = 0; i < a.count; i++) {
+        const v = c.localToWorld(o.position.clone().set(a.getX(i), a.getY(i), a.getZ(i)));
+        v.toArray().forEach((x, k) => { lo[k] = Math.min(lo[k], x); hi[k] = Math.max(hi[k], x); });
+      }
   });
   return Math.max(...hi.map((h, k) => h - lo[k]));
 }"""  # [m] the largest extent of a gizmo's handles in the world
@@ -199,9 +199,9 @@ def test_gizmos_show_only_in_the_edit_field_mode(session):
     choose(page, "Edit field", "move")
     page.wait_for_function(GIZMO_SHOWN, arg="/obstacles/o0", timeout=60000)
     moving = page.evaluate(GIZMO_LINES, "/obstacles/o0")
-    # Larger than the obstacle it moves (o0 is 20 m x 15 m), so that its arrows and square
-    # stand out in Top view; viser's default gizmo (scale 1) spans about a metre.
-    assert page.evaluate(GIZMO_SPAN, "/obstacles/o0") > 20.0
+    # Larger than the truck is long, so that its arrows and square read in Top view, where
+    # the field is hundreds of metres wide; viser's default gizmo (scale 1) spans under a metre.
+    assert page.evaluate(GIZMO_SPAN, "/obstacles/o0") > VehicleParams().length
     choose(page, "Edit field", "turn")
     page.wait_for_function(
         f"(name) => ({GIZMO_LINES})(name) > 0 && ({GIZMO_LINES})(name) !== {moving}",
