@@ -303,6 +303,9 @@ class Panel:
                     ("planned U [m/s]", _css(style.TRAJECTORY_STYLE["chosen"][0])),
                 ],
                 "U [m/s]",
+                # fixed: uPlot's autorange reads a series' first value, and the baseline's and
+                # the plan's start with NaN (no data there), which blanked the whole plot
+                y_range=style.SPEED_SCALE,
             )
             self.plot_steer = _plot(
                 gui, "Steering angle", [("delta_f [deg]", "blue")], "delta_f [deg]"
@@ -663,8 +666,18 @@ def _as_error(notify: Notify) -> Callable[[str], None]:
     return lambda message: notify("That did not work", message, "red")
 
 
-def _plot(gui, title: str, series: list[tuple[str, str]], y_label: str):
-    """A live uPlot against time with one line per (label, colour); axes labelled."""
+def _plot(
+    gui,
+    title: str,
+    series: list[tuple[str, str]],
+    y_label: str,
+    y_range: tuple[float, float] | None = None,
+):
+    """A live uPlot against time with one line per (label, colour); axes labelled; the y
+    axis over ``y_range``, else fitted to the data (then no series may start with NaN)."""
+    scales = {"x": viser.uplot.Scale(time=False, auto=True)}
+    if y_range is not None:
+        scales["y"] = viser.uplot.Scale(auto=False, range=tuple(map(float, y_range)))
     return gui.add_uplot(
         tuple(np.zeros(1) for _ in range(len(series) + 1)),
         (
@@ -672,7 +685,7 @@ def _plot(gui, title: str, series: list[tuple[str, str]], y_label: str):
             *(viser.uplot.Series(label=label, stroke=colour) for label, colour in series),
         ),
         title=title,
-        scales={"x": viser.uplot.Scale(time=False, auto=True)},
+        scales=scales,
         axes=(viser.uplot.Axis(label="t [s]"), viser.uplot.Axis(label=y_label)),
         aspect=2.0,
     )

@@ -5,6 +5,7 @@ clicked candidate's terms of J (Eq. 26-31)."""
 import numpy as np
 import pytest
 
+from agv_core.vehicle.params import VehicleParams
 from app import style
 from app.panel import candidate_details
 from app.scene import CandidateKey
@@ -37,6 +38,10 @@ def test_every_plot_has_labelled_axes(app):
     for plot in (app.panel.plot_speed, app.panel.plot_steer, app.panel.plot_loads):
         x, y = plot.axes
         assert x["label"] == "t [s]" and "[" in y["label"]
+    # The speed axis is fixed over every speed the truck can reach (its NaN-led baseline and
+    # plan lines blank an autoranged uPlot): from standstill to U_max.
+    low, high = app.panel.plot_speed.scales["y"]["range"]
+    assert low == 0.0 and high >= VehicleParams().U_max
 
 
 def aim_point(goal, start, R_lidar: float) -> np.ndarray:

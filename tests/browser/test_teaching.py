@@ -685,9 +685,19 @@ def _rotate(q, v) -> np.ndarray:
 
 def wheels_as_shown(app, page) -> list:
     """The front-left and rear-left wheels' turns once the page shows what the server sent."""
-    sent = [np.roll(app.scene.truck.frames[w].wxyz, -1) for w in ("wheel_fl", "wheel_rl")]
-    wait_for(lambda: np.allclose(page.evaluate(WHEELS), sent, atol=1e-5), 60, "the wheels drawn")
-    return page.evaluate(WHEELS)
+
+    def sent() -> list:  # read each time: the draw thread may draw once more after a pause
+        return [np.roll(app.scene.truck.frames[w].wxyz, -1) for w in ("wheel_fl", "wheel_rl")]
+
+    shown: list = []
+
+    def same() -> bool:
+        expected = sent()
+        shown[:] = page.evaluate(WHEELS)
+        return np.allclose(shown, expected, atol=1e-5) and np.allclose(sent(), expected)
+
+    wait_for(same, 60, "the wheels drawn")
+    return list(shown)
 
 
 PLOT_COLOURS = {"U": (255, 0, 0), "baseline": style.GHOST, "planned": (255, 120, 0)}
@@ -732,6 +742,13 @@ def test_wheels_steer_and_spin_and_a_baseline_is_compared_in_the_plot_and_readou
     assert np.arctan2(-axle[0], axle[1]) == pytest.approx(delta, abs=1e-4)  # steered by delta
     assert _rotate(rear, [0.0, 1.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-6)
     play_until(app, lambda: app.runner.view().t > 1.5, "more driving")
+    # With no baseline yet, the speed plot shows this run's speed and the chosen plan's ahead
+    # of the present, with labelled axes.
+    wait_for(
+        lambda: all(n > 20 for name, n in speed_plot_pixels(page).items() if name != "baseline"),
+        60,
+        "the speed lines",
+    )
     _, rear_later = wheels_as_shown(app, page)
     assert _rotate(rear_later, [0.0, 1.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-6)
     assert not np.allclose(rear_later, rear, atol=1e-3)  # spun about its axle (rear: no steer)
@@ -743,13 +760,18 @@ def test_wheels_steer_and_spin_and_a_baseline_is_compared_in_the_plot_and_readou
     assert 2.0 < kept < 4.5  # about 65 m at 20 m/s
     page.get_by_role("button", name="Reset").click()
     wait_for(lambda: not app.runner.records(), 60, "the new run")
-    # Mid-run the speed plot shows this run's speed, the baseline's (the same run: drawn over
-    # it) and the chosen plan's ahead of the present; its axes are labelled.
+    # Mid-run the speed plot shows the baseline's speed (the same run: drawn over this run's)
+    # and the chosen plan's ahead of the present.
     play_until(app, lambda: app.runner.view().t > 1.0, "half the run")
-    wait_for(lambda: all(n > 20 for n in speed_plot_pixels(page).values()), 60, "the speed lines")
+    wait_for(
+        lambda: all(speed_plot_pixels(page)[name] > 20 for name in ("baseline", "planned")),
+        60,
+        "the baseline and plan lines",
+    )
     for label in ("t [s]", "U [m/s]", "baseline U [m/s]", "planned U [m/s]"):
         page.get_by_text(label, exact=True).first.wait_for(timeout=30000)  # in its legend
-    play_until(app, lambda: app.runner.sim.outcome != "running", "the goal again")
+    # until the display has caught up with the planner (it shows the present in real time)
+    play_until(app, lambda: app.runner.view().outcome != "running", "the goal again")
     # The same field, mode and settings under the work budget: the same run, to the step.
     page.get_by_text(
         f"reached the goal at {kept:.1f} s; this run {kept:.1f} s (+0.0 s)"
