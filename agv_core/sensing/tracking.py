@@ -55,6 +55,8 @@ class TrackingSettings:
     outline_tol: float = 0.3  # a return this close to the outline seen before lies on it
     max_on_outline: float = 0.8  # a larger share of returns on it: the object stood
     keep: float = 1.0  # a track unseen for longer than this is dropped
+    keep_moving: float = 3.0  # a moving one after this long unseen (predicted on meanwhile)
+    spread: float = 1.0  # velocity uncertainty: an unseen track's sweep grows by this x time
     window: float = 8.0  # the sweep lasts at most this long after the truck's earliest arrival
     pass_length: float = 10.0  # and as long after its present-speed meeting as this takes
     slow_speed: float = 2.0  # the present speed taken is at least this
@@ -71,7 +73,8 @@ class TrackingSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"TrackingSettings.{name}: must be > 0, got {value}")
-        for name in ("min_speed", "keep", "reach", "clearance", "thickness"):
+        for name in ("min_speed", "keep", "keep_moving", "spread", "reach", "clearance",
+                     "thickness"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"TrackingSettings.{name}: must be >= 0, got {value}")
@@ -155,6 +158,15 @@ class Track:
         """The centroid at time ``t`` under the estimated velocity (where it is, without one)."""
         v = np.zeros(2) if self.velocity is None else np.asarray(self.velocity)
         return np.asarray(self.centroid) + v * (t - self.t)
+
+    def at(self, t: float) -> Track:
+        """The track predicted to time ``t``: its seen points and centroid moved on by the
+        estimated velocity times the time since it was last seen (unchanged without one)."""
+        if self.velocity is None or t == self.t:
+            return self
+        shift = np.asarray(self.velocity) * (t - self.t)
+        c = self.predicted(t)
+        return replace(self, t=t, centroid=(float(c[0]), float(c[1])), points=self.points + shift)
 
 
 def _centroid(points: np.ndarray) -> tuple[float, float]:
@@ -359,7 +371,8 @@ class Tracker:
 
     def update(self, sensed: Scan, t: float) -> tuple[Track, ...]:
         """Fold in the scan taken at time ``t``; pieces larger than ``max_extent`` are not
-        followed. Returns the tracks seen in this scan."""
+        followed. Returns the tracks seen in this scan; ``tracks`` also keeps those unseen
+        for up to ``keep`` (``keep_moving`` if moving: out of view, hidden, or missed)."""
         s = self.settings
         found = [p for p in pieces(sensed, s) if p.extent <= s.max_extent]
         matched = _associate(self.tracks, found, t, s)
@@ -367,7 +380,7 @@ class Tracker:
         for i, track in enumerate(self.tracks):
             if i in matched:
                 seen.append(_updated(track, found[matched[i]], t, sensed, s))
-            elif t - track.t <= s.keep:
+            elif t - track.t <= (s.keep_moving if track.moving(s) else s.keep):
                 kept.append(track)
         claimed = set(matched.values())
         for j, piece in enumerate(found):
@@ -486,24 +499,39 @@ def _sweep_for(
     return swept(points, v, t0, t1, s.thickness)
 
 
+def _sweep_now(
+    track: Track, t: float, sensor: Point, speed: float, top: float, settings: TrackingSettings
+) -> Polygon | None:
+    """``_sweep_for`` of the track predicted to time ``t`` (``Track.at``); one unseen since
+    ``track.t`` is widened by ``spread`` times that time on top of ``thickness`` (its
+    velocity estimate's error grows into a position error)."""
+    age = max(t - track.t, 0.0)
+    grown = replace(settings, thickness=settings.thickness + settings.spread * age)
+    return _sweep_for(track.at(t), sensor, speed, top, grown)
+
+
 def predicted_scan(
     sensed: Scan,
     tracks: Sequence[Track],
     speed: float,
     top: float,
     settings: TrackingSettings | None = None,
+    t: float | None = None,
 ) -> Scan:
-    """The scan with each ray shortened to the sweep of every moving track (``_sweep_for``):
+    """The scan with each ray shortened to the sweep of every moving track (``_sweep_now``):
     the scan the region processor would see if each moving object were a standing one covering
-    the places it may be when the truck, at ``speed`` [m/s] and at most ``top``, gets there."""
+    the places it may be when the truck, at ``speed`` [m/s] and at most ``top``, gets there.
+    ``t`` is the scan's time: tracks last seen earlier are predicted to it (None: each where it
+    was last seen)."""
     settings = settings or TrackingSettings()
     sensor = Point(sensed.x, sensed.y)
     sweeps = [
         shape
         for track in tracks
         if track.moving(settings)
-        and (shape := _sweep_for(track, sensor, speed, top, settings)) is not None
-    ]
+        and (shape := _sweep_now(track, track.t if t is None else t, sensor, speed, top,
+                                 settings)) is not None
+    ]  # fmt: skip
     if not sweeps:
         return sensed
     clean = replace(sensed.params, noise_std=0.0, dropout=0.0)

@@ -353,7 +353,8 @@ class Simulation:
         tracks = self.tracker.update(perceived, state.t)
         U = max(state.u, 0.0)
         top = max(self.planner.settings.U_threshold if self.mode == "variable" else U, U)
-        return predicted_scan(perceived, tracks, U, top, self.tracker.settings), tracks
+        kept = self.tracker.tracks  # also the moving ones out of view, predicted to state.t
+        return predicted_scan(perceived, kept, U, top, self.tracker.settings, state.t), tracks
 
     def _perceived(self, sensed: Scan) -> Scan:
         """The scan the region processor reads: with dropped returns filled where the gap they

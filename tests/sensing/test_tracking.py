@@ -9,6 +9,7 @@ from shapely.geometry import Point
 
 from agv_core.sensing import LidarParams, box, scan
 from agv_core.sensing.tracking import (
+    Track,
     Tracker,
     TrackingSettings,
     covered,
@@ -243,3 +244,77 @@ def test_a_standing_box_beside_a_fast_truck_is_not_taken_for_moving():
             if track.velocity is not None:
                 estimates.append(math.hypot(*track.velocity))
     assert max(estimates) > settings.min_speed  # the centroid alone would have said it moves
+
+
+def test_a_track_predicted_on_moves_its_centroid_and_points_at_its_velocity():
+    """Seen at t = 1 s with centroid (2, 3) and returns at (1, 3) and (3, 3), moving at
+    (5, -2) m/s: at t = 2.5 s it is 1.5 s on, at (2 + 7.5, 3 - 3) = (9.5, 0)."""
+    points = np.array([[1.0, 3.0], [3.0, 3.0]])
+    track = Track(0, 1.0, (2.0, 3.0), points, velocity=(5.0, -2.0))
+    later = track.at(2.5)
+    assert later.t == 2.5
+    assert later.centroid == pytest.approx((9.5, 0.0))
+    assert later.points == pytest.approx(np.array([[8.5, 0.0], [10.5, 0.0]]))
+    assert track.at(1.0) is track
+    standing = Track(1, 1.0, (2.0, 3.0), points)
+    assert standing.at(2.5) is standing
+
+
+def test_a_moving_track_out_of_view_is_kept_and_predicted_at_its_velocity():
+    """The crossing box (5 m/s along x) is tracked over three scans, then leaves the view
+    (the next scans see nothing). It is kept for ``keep_moving`` after its last sighting, not
+    only ``keep``; a standing box is dropped after ``keep``. Predicted to 2.5 s, 1.5 s after
+    it was last seen, its centroid lies where the last seen centroid plus 1.5 s of the true
+    velocity would put it, within what the estimate's error (the two-ray-spacing bound of
+    ``spacing_bound``) moves it in that time."""
+    settings = TrackingSettings()
+    params = LidarParams()
+    tracker = Tracker(settings)
+    for t in [k * DT for k in range(3)]:
+        tracker.update(scan(SENSOR, [crossing_box(t)], params), t)
+    (seen,) = tracker.tracks
+    assert seen.moving(settings)
+    empty = scan(SENSOR, [], params)
+    for t in (1.5, 2.0, 2.5, 3.0):
+        assert tracker.update(empty, t) == ()
+    (kept,) = tracker.tracks
+    assert kept.id == seen.id and kept.t == 2 * DT
+    predicted = kept.at(2.5)
+    expected = (seen.centroid[0] + 5.0 * 1.5, seen.centroid[1])
+    error = spacing_bound(math.hypot(*seen.centroid)) * 1.5
+    assert math.dist(predicted.centroid, expected) <= error
+    tracker.update(empty, 2 * DT + settings.keep_moving + DT)
+    assert tracker.tracks == ()
+    standing = Tracker(settings)
+    for t in [k * DT for k in range(3)]:
+        standing.update(scan(SENSOR, [crossing_box(0.0)], params), t)
+    standing.update(empty, 2 * DT + settings.keep + DT)
+    assert standing.tracks == ()
+
+
+def test_the_predicted_scan_keeps_the_sweep_of_a_box_gone_out_of_sight_widened():
+    """As in the crossing-box case above, but the box is hidden from the scan at 1.5 s (the
+    scan sees nothing): the track, last seen at 1 s, is predicted 0.5 s on and its sweep,
+    widened by ``thickness`` plus ``spread`` x 0.5 s, still ends the ray straight ahead at
+    39 - 0.5 - 0.5 = 38 m (give or take the estimate's error across); without the time the
+    predicted scan is the empty scan itself."""
+    settings = TrackingSettings()
+    params = LidarParams()
+    tracker = Tracker(settings)
+    for t in [k * DT for k in range(3)]:
+        tracker.update(scan(SENSOR, [crossing_box(t)], params), t)
+    empty = scan(SENSOR, [], params)
+    t_now = 3 * DT
+    assert tracker.update(empty, t_now) == ()
+    (track,) = tracker.tracks
+    t0 = (-10.0 + math.sqrt(100.0 + 2 * 3.0 * 36.0)) / 3.0
+    t1 = 36.0 / 10.0 + settings.pass_length / 10.0
+    assert -22.0 + 5.0 * (t_now + t0) < 0.0 < -22.0 + 5.0 * (t_now + t1)
+    predicted = predicted_scan(empty, tracker.tracks, 10.0, 20.0, settings, t=t_now)
+    ahead = int(np.argmin(np.abs(empty.angles - math.pi / 2)))
+    assert not empty.hit[ahead] and predicted.hit[ahead]
+    widened = settings.thickness + settings.spread * (t_now - track.t)
+    drift = abs(track.velocity[1]) * (t_now - track.t + t1)
+    assert abs(predicted.ranges[ahead] - (39.0 - widened)) <= drift + 0.02
+    unmoved = predicted_scan(empty, tracker.tracks, 10.0, 20.0, settings)
+    assert unmoved.ranges[ahead] >= predicted.ranges[ahead]
