@@ -73,8 +73,15 @@ class TrackingSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"TrackingSettings.{name}: must be > 0, got {value}")
-        for name in ("min_speed", "keep", "keep_moving", "spread", "reach", "clearance",
-                     "thickness"):
+        for name in (
+            "min_speed",
+            "keep",
+            "keep_moving",
+            "spread",
+            "reach",
+            "clearance",
+            "thickness",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"TrackingSettings.{name}: must be >= 0, got {value}")
@@ -529,9 +536,9 @@ def predicted_scan(
         shape
         for track in tracks
         if track.moving(settings)
-        and (shape := _sweep_now(track, track.t if t is None else t, sensor, speed, top,
-                                 settings)) is not None
-    ]  # fmt: skip
+        and (shape := _sweep_now(track, track.t if t is None else t, sensor, speed, top, settings))
+        is not None
+    ]
     if not sweeps:
         return sensed
     clean = replace(sensed.params, noise_std=0.0, dropout=0.0)
