@@ -298,7 +298,10 @@ class Simulation:
         plan = self._plan(state, region)
         self._record_replan(plan)
         self._execute(plan, on_step)
-        waiting = any(track.moving(self.tracker.settings) for track in tracks)
+        # a moving track kept out of view still sweeps the predicted scan (``_predicted``)
+        waiting = self.track_motion and any(
+            track.moving(self.tracker.settings) for track in self.tracker.tracks
+        )
         stopped = self.plant.state.u < STOPPED_SPEED and plan.is_fallback
         if self.outcome == "running" and stopped and not waiting:
             self.outcome = "stuck"
