@@ -298,7 +298,10 @@ class Simulation:
         plan = self._plan(state, region)
         self._record_replan(plan)
         self._execute(plan, on_step)
-        waiting = any(track.moving(self.tracker.settings) for track in tracks)
+        # a moving track kept out of view still sweeps the predicted scan (``_predicted``)
+        waiting = self.track_motion and any(
+            track.moving(self.tracker.settings) for track in self.tracker.tracks
+        )
         stopped = self.plant.state.u < STOPPED_SPEED and plan.is_fallback
         if self.outcome == "running" and stopped and not waiting:
             self.outcome = "stuck"
@@ -353,7 +356,8 @@ class Simulation:
         tracks = self.tracker.update(perceived, state.t)
         U = max(state.u, 0.0)
         top = max(self.planner.settings.U_threshold if self.mode == "variable" else U, U)
-        return predicted_scan(perceived, tracks, U, top, self.tracker.settings), tracks
+        kept = self.tracker.tracks  # also the moving ones out of view, predicted to state.t
+        return predicted_scan(perceived, kept, U, top, self.tracker.settings, state.t), tracks
 
     def _perceived(self, sensed: Scan) -> Scan:
         """The scan the region processor reads: with dropped returns filled where the gap they
