@@ -11,10 +11,12 @@ from agv_core.sim.corridors import CorridorSpec, make_corridor
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import LowSpeedBlend
 
-# A 9 m road with a 90 deg left turn on a 10 m centreline radius, 10 m after the start; the
-# truck starts at 2 m/s, 2.5 m from the right-hand wall (the outside of the turn).
+# An 8 m road with a 90 deg left turn on an 8 m centreline radius, 10 m after the start; the
+# truck starts at 2 m/s, 2.5 m from the right-hand wall (the outside of the turn). (On a 9 m
+# road with a 10 m radius the paper's model alone drives round too, once the goal's pocket is
+# offered.)
 CORNER = CorridorSpec(
-    kind="corner", free_width=9.0, radius=10.0, lead=10.0, length=50.0, start_speed=2.0,
+    kind="corner", free_width=8.0, radius=8.0, lead=10.0, length=50.0, start_speed=2.0,
     start_gap=2.5,
 )  # fmt: skip
 
