@@ -1,15 +1,19 @@
 """Seeded random obstacle fields: ordinary scenarios for sweeps over many fields.
 
 A field is a straight corridor along +x: the truck starts at (0, 0) heading along it, the goal
-is at (corridor_length, 0), passed along +x. Obstacles (boxes, circles and regular polygons,
+is at (length, 0), passed along +x. Obstacles (boxes, circles and regular polygons,
 rotated at random, possibly overlapping) lie wholly inside the obstacle zone
-[start_clear, corridor_length - goal_clear] x [-W/2, W/2]: the start-free zone before it gives
+[start_free, length - goal_clear] x [-W/2, W/2]: the start-free zone before it gives
 the truck room to see and react, the goal-free run-out after it room to come back to the
-approach line. The corridor has no walls: the truck may leave it to get round an obstacle.
+approach line. ``start_free`` is ``start_clear``, or, with ``stop_room``, at least the
+distance to brake to rest from the start speed; ``length`` grows with it, so the obstacle zone
+keeps its length and every start speed meets the same obstacles, shifted along x. The
+corridor has no walls: the truck may leave it to get round an obstacle.
 
 The layout of field ``index`` comes from ``numpy.random.default_rng((seed, index, attempt))``
 alone, so it is the same whatever the number of fields, the workers or the start speed; the
-start speed only sets the scenario's speed, its terminal speed bound and its time limit. A draw
+start speed only sets the scenario's speed, its terminal speed bound, its time limit and,
+with ``stop_room``, where along x the obstacle zone begins. A draw
 that does not load as a scenario is drawn again with the next ``attempt``. The parameters are
 documented in ``docs/benchmark.md``.
 """
@@ -33,6 +37,8 @@ from agv_core.sim.scenario import (
     dumps,
     parse,
 )
+from agv_core.vehicle.envelope import stopping_distance
+from agv_core.vehicle.params import VehicleParams
 
 GENERATOR_VERSION = 1  # raise when the same FieldSpec would draw other fields
 SHAPES = ("box", "circle", "polygon")
@@ -58,6 +64,10 @@ class FieldSpec:
     - ``corridor_length``, ``corridor_width``: the corridor from the start to the goal.
     - ``start_clear``, ``goal_clear``: no obstacle in the first ``start_clear`` or the last
       ``goal_clear`` metres; obstacles lie in the zone between.
+    - ``stop_room``: 0 (off), or the start-free zone is at least the distance to brake from
+      the start speed to rest at a_x,min (Eq. 25, ``stopping_distance``) plus ``stop_room``
+      metres, so that braking straight ahead always stops before the first obstacle; the
+      corridor grows by as much (``start_free``, ``length``).
     - ``density``: obstacles per 1000 m^2 of that zone (the count is rounded).
     - ``size_min``, ``size_max``: an obstacle's size is drawn uniformly in this range: each of a
       box's two sides, a circle's diameter, a regular polygon's circumscribed diameter.
@@ -94,6 +104,7 @@ class FieldSpec:
     shape_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     start_clear: float = 50.0
     goal_clear: float = 40.0
+    stop_room: float = 0.0
     u_threshold_margin: float = U_THRESHOLD_MARGIN
     time_factor: float = 2.0
     time_extra: float = 10.0
@@ -107,6 +118,20 @@ class FieldSpec:
 
     def __post_init__(self) -> None:
         _check_spec(self)
+
+    @property
+    def start_free(self) -> float:
+        """Where the obstacle zone begins [m]: ``start_clear``, or with ``stop_room`` at least
+        the stopping distance from the start speed plus ``stop_room`` (rounded to mm)."""
+        if self.stop_room == 0.0:
+            return self.start_clear
+        stop = stopping_distance(self.start_speed, VehicleParams().envelope) + self.stop_room
+        return max(self.start_clear, round(stop, DECIMALS))
+
+    @property
+    def length(self) -> float:
+        """Where the goal is [m]: ``corridor_length``, longer by what ``start_free`` adds."""
+        return self.corridor_length + (self.start_free - self.start_clear)
 
     @property
     def zone_length(self) -> float:
@@ -124,9 +149,9 @@ class FieldSpec:
 
     @property
     def time_limit(self) -> float:
-        """The scenario's ``max_time`` [s]: time_factor x corridor_length / start_speed +
-        time_extra, rounded to 0.1 s, at least 1 s."""
-        t = self.time_factor * self.corridor_length / self.start_speed + self.time_extra
+        """The scenario's ``max_time`` [s]: time_factor x length / start_speed + time_extra,
+        rounded to 0.1 s, at least 1 s."""
+        t = self.time_factor * self.length / self.start_speed + self.time_extra
         return max(round(t, 1), 1.0)
 
     @property
@@ -150,7 +175,7 @@ def _check_spec(s: FieldSpec) -> None:
     for name in (*positive, "goal_tolerance"):
         if getattr(s, name) <= 0:
             raise FieldSpecError(name, f"must be > 0, got {getattr(s, name)!r}")
-    for name in ("density", "goal_clear", "u_threshold_margin", "time_extra"):
+    for name in ("density", "goal_clear", "stop_room", "u_threshold_margin", "time_extra"):
         if getattr(s, name) < 0:
             raise FieldSpecError(name, f"must be >= 0, got {getattr(s, name)!r}")
     for name, top in (("lidar_noise_std", MAX_NOISE_STD), ("lidar_dropout", MAX_DROPOUT)):
@@ -183,6 +208,14 @@ def _check_limits(s: FieldSpec) -> None:
             raise FieldSpecError(
                 name, f"must be <= {LIMITS.coordinate:g} m, got {getattr(s, name):g}"
             )
+    if s.stop_room > LIMITS.length:
+        raise FieldSpecError("stop_room", f"must be <= {LIMITS.length:g} m, got {s.stop_room:g}")
+    if s.length > LIMITS.coordinate:
+        raise FieldSpecError(
+            "stop_room",
+            f"puts the goal {s.length:g} m out at {s.start_speed:g} m/s, beyond "
+            f"{LIMITS.coordinate:g} m",
+        )
     for name in ("size_max", "goal_tolerance"):
         if getattr(s, name) > LIMITS.length:
             raise FieldSpecError(name, f"must be <= {LIMITS.length:g} m, got {getattr(s, name):g}")
@@ -230,7 +263,7 @@ def _check_room(s: FieldSpec) -> None:
             f"must exceed start_clear + goal_clear ({s.start_clear + s.goal_clear:g}), "
             f"got {s.corridor_length:g}",
         )
-    if s.goal_tolerance >= s.corridor_length - s.start_clear:
+    if s.goal_tolerance >= s.length - s.start_free:
         raise FieldSpecError(
             "goal_tolerance", f"reaches into the start-free zone: {s.goal_tolerance:g}"
         )
@@ -293,7 +326,9 @@ def _fits(obstacle: Obstacle, spec: FieldSpec) -> bool:
 
 
 def draw_obstacles(spec: FieldSpec, attempt: int = 0) -> tuple[Obstacle, ...]:
-    """The field's obstacles for one attempt; raises RuntimeError if one cannot be placed."""
+    """The field's obstacles for one attempt; raises RuntimeError if one cannot be placed.
+    They are drawn in [start_clear, corridor_length - goal_clear] and moved along x to
+    where the obstacle zone begins (``start_free``), so ``stop_room`` changes no draw."""
     rng = np.random.default_rng((spec.seed, spec.index, attempt))
     obstacles = []
     for _ in range(spec.obstacle_count):
@@ -304,7 +339,8 @@ def draw_obstacles(spec: FieldSpec, attempt: int = 0) -> tuple[Obstacle, ...]:
                 break
         else:
             raise RuntimeError(f"{spec.name}: could not place an obstacle in {MAX_DRAWS} draws")
-    return _set_moving(tuple(obstacles), spec, attempt)
+    shift = spec.start_free - spec.start_clear
+    return _set_moving(tuple(_shifted(o, shift) for o in obstacles), spec, attempt)
 
 
 MOVING_STREAM = 1  # the velocities' generator: (seed, index, attempt, MOVING_STREAM)
@@ -347,9 +383,7 @@ def _scenario(spec: FieldSpec, obstacles: tuple[Obstacle, ...]) -> Scenario:
     return Scenario(
         name=spec.name,
         start=Start(0.0, 0.0, 0.0, float(spec.start_speed)),
-        goal=Goal(
-            float(spec.corridor_length), 0.0, approach_deg=0.0, tolerance=float(spec.goal_tolerance)
-        ),
+        goal=Goal(float(spec.length), 0.0, approach_deg=0.0, tolerance=float(spec.goal_tolerance)),
         obstacles=obstacles,
         lidar=_lidar(spec),
         planner=_planner(spec),
@@ -370,15 +404,33 @@ def make_field(spec: FieldSpec) -> Scenario:
 
 
 def field_at_speeds(spec: FieldSpec, speeds: tuple[float, ...]) -> dict[float, Scenario]:
-    """One field at several start speeds: the same obstacles, drawn once."""
+    """One field at several start speeds: the same obstacles, drawn once (with ``stop_room``
+    shifted along x to where the obstacle zone begins at each speed)."""
     base = make_field(spec)
-    return {v: make_field_like(base, replace(spec, start_speed=v)) for v in speeds}
+    fields_at = {}
+    for v in speeds:
+        at = replace(spec, start_speed=v)
+        fields_at[v] = make_field_like(base, at, shift=at.start_free - spec.start_free)
+    return fields_at
 
 
-def make_field_like(base: Scenario, spec: FieldSpec) -> Scenario:
-    """``spec``'s scenario with the obstacles of ``base`` (the same layout at another speed)."""
-    scenario = _scenario(spec, base.obstacles)
+def make_field_like(base: Scenario, spec: FieldSpec, shift: float = 0.0) -> Scenario:
+    """``spec``'s scenario with the obstacles of ``base`` moved ``shift`` metres along x
+    (the same layout at another speed)."""
+    scenario = _scenario(spec, tuple(_shifted(o, shift) for o in base.obstacles))
     return parse(dumps(scenario), spec.name, spec.name)
+
+
+def _shifted(obstacle: Obstacle, dx: float) -> Obstacle:
+    if dx == 0.0:
+        return obstacle
+
+    def moved(point: tuple[float, float]) -> tuple[float, float]:
+        return (round(point[0] + dx, DECIMALS), point[1])
+
+    if obstacle.vertices is not None:
+        return replace(obstacle, vertices=tuple(moved(p) for p in obstacle.vertices))
+    return replace(obstacle, center=moved(obstacle.center))
 
 
 __all__ = [

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -32,6 +32,11 @@ GENERATOR_OPTIONS = {
     "size_max": ("--size-max", "largest obstacle size [m]"),
     "start_clear": ("--start-clear", "obstacle-free length after the start [m]"),
     "goal_clear": ("--goal-clear", "obstacle-free length before the goal [m]"),
+    "stop_room": (
+        "--stop-room",
+        "if > 0: the start-free length is at least the distance to brake to rest from the "
+        "start speed plus this [m], the corridor growing by as much",
+    ),
     "goal_tolerance": ("--goal-tolerance", "reach radius of the goal [m]"),
     "lidar_noise_std": ("--lidar-noise-std", "LIDAR range noise, standard deviation [m]"),
     "lidar_dropout": ("--lidar-dropout", "share of LIDAR rays that return nothing"),
@@ -54,9 +59,10 @@ class Preset:
 
 PRESETS = {
     "dense": Preset(
-        "obstacles close together: steering alone fails most runs at 20 m/s",
+        "obstacles close together, beyond the distance the truck needs to stop from its "
+        "start speed: steering alone fails half the runs at 20 m/s",
         "15,20,25,29",
-        {"density": 30.0},
+        {"density": 30.0, "stop_room": 5.0},
     ),
     "noisy": Preset(
         "fields twice as dense as the default, seen by a LIDAR with 0.3 m range noise and "
@@ -219,8 +225,25 @@ def generator_spec(args: argparse.Namespace) -> FieldSpec:
     try:
         return FieldSpec(**values, planner_overrides=overrides)
     except FieldSpecError as exc:
-        option = GENERATOR_OPTIONS.get(exc.name, ("--planner",))[0]
-        raise ArgumentError(f"{option}: {exc.problem}") from None
+        raise _argument_error(exc) from None
+
+
+OTHER_OPTIONS = {"time_factor": "--length", "start_speed": "--speeds"}  # FieldSpec -> option
+
+
+def _argument_error(exc: FieldSpecError, speed: float | None = None) -> ArgumentError:
+    option = GENERATOR_OPTIONS.get(exc.name, (OTHER_OPTIONS.get(exc.name, "--planner"),))[0]
+    at = f" (at {speed:g} m/s)" if speed is not None else ""
+    return ArgumentError(f"{option}: {exc.problem}{at}")
+
+
+def _check_speeds(base: FieldSpec, speeds: tuple[float, ...]) -> None:
+    """The generator's settings hold at every start speed (time limit, ``stop_room``)."""
+    for speed in speeds:
+        try:
+            replace(base, start_speed=speed)
+        except FieldSpecError as exc:
+            raise _argument_error(exc, speed) from None
 
 
 def sweep_config(args: argparse.Namespace) -> SweepConfig:
@@ -240,6 +263,7 @@ def sweep_config(args: argparse.Namespace) -> SweepConfig:
     speeds = parse_speeds(args.speeds if args.speeds is not None else _preset(args).speeds)
     modes = parse_modes(args.modes)
     base = generator_spec(args)
+    _check_speeds(base, speeds)
     from app.sweep.engine import SweepConfig  # the simulator's imports, once the arguments are good
 
     return SweepConfig(

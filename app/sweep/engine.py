@@ -95,8 +95,17 @@ def describe_generator(base: FieldSpec) -> str:
         f"corridor {base.corridor_length:g} x {base.corridor_width:g} m, "
         f"{base.obstacle_count} obstacle(s) ({base.density:g} per 1000 m^2 of the "
         f"{base.zone_length:g} m obstacle zone), sizes {base.size_min:g}-{base.size_max:g} m, "
-        f"box:circle:polygon {weights}, start-free {base.start_clear:g} m, goal-free "
+        f"box:circle:polygon {weights}, start-free {_describe_start_free(base)}, goal-free "
         f"{base.goal_clear:g} m, goal tolerance {base.goal_tolerance:g} m" + _describe_noise(base)
+    )
+
+
+def _describe_start_free(base: FieldSpec) -> str:
+    if base.stop_room == 0.0:
+        return f"{base.start_clear:g} m"
+    return (
+        f"{base.start_clear:g} m or the stopping distance from the start speed + "
+        f"{base.stop_room:g} m if longer (the corridor growing by as much)"
     )
 
 

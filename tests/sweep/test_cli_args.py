@@ -39,6 +39,8 @@ def free_port() -> int:
         (("--density", "1e308"), ("--density",)),
         (("--seed", "99999999999999999999"), ("--seed",)),
         (("--seed", "-1"), ("--seed",)),
+        (("--stop-room", "-2"), ("--stop-room", "-2")),
+        (("--length", "1700", "--speeds", "0.9,29"), ("--length", "time limit", "0.9 m/s")),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, words):
@@ -92,6 +94,7 @@ def test_a_preset_sets_the_generator_and_speeds_and_options_given_replace_them()
 
     dense = parsed("--preset", "dense")
     assert generator_spec(dense).density == PRESETS["dense"].generator["density"]
+    assert generator_spec(dense).stop_room == PRESETS["dense"].generator["stop_room"] > 0
     assert max(parse_speeds(PRESETS["dense"].speeds)) == 29.0  # the issue: up to 29 m/s
     mine = generator_spec(parsed("--preset", "dense", "--density", "5", "--size-max", "6"))
     assert (mine.density, mine.size_max) == (5.0, 6.0)

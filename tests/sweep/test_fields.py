@@ -112,6 +112,10 @@ def test_planner_settings_go_into_every_file():
         ({"moving_share": 1.5}, "moving_share"),
         ({"moving_speed_min": 9.0, "moving_speed_max": 8.0}, "moving_speed_max"),
         ({"moving_speed_max": 51.0}, "moving_speed_max"),
+        ({"stop_room": -1.0}, "stop_room"),
+        ({"stop_room": float("nan")}, "stop_room"),
+        ({"stop_room": 1e6}, "stop_room"),
+        ({"stop_room": 40.0, "corridor_length": 999_990.0, "start_speed": 29.0}, "stop_room"),
     ],
 )
 def test_bad_parameters_are_refused_naming_the_field(changes, name):
