@@ -157,10 +157,10 @@ def braking_trajectory(
     n = max(int(np.ceil(duration / dt)), 1)
     step = _rk4_step(p, dt)
     out = np.empty((8, n + 1))
-    out[:, 0] = xi
+    out[:, 0] = _at_rest(xi, p) if xi[3] <= 0.0 else xi  # Eq. (14) divides by U
     for k in range(n):
         if xi[3] <= U_STOPPED:  # at rest from here: not integrated (singular at standstill)
-            xi[3], xi[4], xi[5], xi[7] = p.U_min, 0.0, 0.0, 0.0
+            xi = _at_rest(xi, p)
             out[:, k + 1] = xi
             continue
         delta_target = 0.0
@@ -171,6 +171,13 @@ def braking_trajectory(
         travelled += float(np.hypot(xi[0] - out[0, k], xi[1] - out[1, k]))
         out[:, k + 1] = xi
     return trajectory_from_states(np.linspace(0.0, n * dt, n + 1), out, p)
+
+
+def _at_rest(xi: np.ndarray, p: VehicleParams) -> np.ndarray:
+    """The state ``xi`` standing still: U at U_min, no lateral speed, yaw rate or a_x."""
+    rest = xi.copy()
+    rest[3], rest[4], rest[5], rest[7] = p.U_min, 0.0, 0.0, 0.0
+    return rest
 
 
 BRAKING_SHARES = (1.0, 0.75, 0.5, 0.25, 0.0)  # of a_x,min, tried in turn by straight_braking

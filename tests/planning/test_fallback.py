@@ -68,6 +68,16 @@ def test_a_braking_plan_comes_to_rest_and_stays_there():
     assert np.ptp(plan.x[rest]) < 1e-9 and np.ptp(plan.y[rest]) < 1e-9
 
 
+def test_a_standing_truck_brakes_in_place_with_its_static_rear_loads():
+    """From U = 0 (a truck stopped, e.g. by a moving obstacle that runs into it) the plan
+    stands still and its rear tires carry their static share, F_zr0 / 2 each (Eq. 17-18 at
+    rest), with no division by U = 0 in Eq. (14)."""
+    with np.errstate(all="raise"):
+        plan = straight_braking(PlanningState.first(3.0, 1.0, 0.2, 0.0), P, SETTINGS)
+    assert np.ptp(plan.x) < 1e-9 and np.ptp(plan.y) < 1e-9
+    assert np.allclose(plan.F_zrl, P.F_zr0 / 2) and np.allclose(plan.F_zrr, P.F_zr0 / 2)
+
+
 BOX = ConvexRegion.from_rows([(1, 0, 40.0), (-1, 0, 0.0), (0, 1, 1.0), (0, -1, 1.0)])  # x 0-40
 
 
