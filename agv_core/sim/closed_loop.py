@@ -79,6 +79,12 @@ def with_slower(region: SafeRegion, slower: SafeRegion, cap: int) -> SafeRegion:
     return replace(region, sub_regions=subs, sequences=tuple(sequences))
 
 
+def _unit(target: tuple[float, float], region: SafeRegion) -> np.ndarray:
+    """The unit vector from the region's sensor towards ``target``."""
+    d = np.asarray(target, float) - np.array(region.sensor[:2])
+    return d / max(float(np.hypot(*d)), 1e-9)
+
+
 def _reach(sub: SubRegion, sensor: np.ndarray, toward: np.ndarray) -> float:
     """How far a sub-region reaches from the sensor along the unit vector ``toward``."""
     return float(np.max((sub.vertices - sensor) @ toward))
@@ -99,9 +105,7 @@ def with_pocket(region: SafeRegion, goal: tuple[float, float], cap: int) -> Safe
     """
     if region.first is None:
         return region
-    sensor = np.array(region.sensor[:2])
-    to_goal = np.asarray(goal, float) - sensor
-    toward = to_goal / max(float(np.hypot(*to_goal)), 1e-9)
+    sensor, toward = np.array(region.sensor[:2]), _unit(goal, region)
     subs = region.sub_regions
     bar = max((_reach(subs[q.opening], sensor, toward) for q in region.sequences), default=-np.inf)
     paths = shortest_paths([sub.neighbours for sub in subs], region.first)
@@ -146,11 +150,6 @@ def with_target(
     score = direction_score(subs[i].centroid - np.array(region.sensor[:2]), _unit(target, region))
     sequences = (RegionSequence(paths[i], score), *region.sequences)
     return replace(region, sequences=sequences[:cap])
-
-
-def _unit(target: tuple[float, float], region: SafeRegion) -> np.ndarray:
-    d = np.asarray(target, float) - np.array(region.sensor[:2])
-    return d / max(float(np.hypot(*d)), 1e-9)
 
 
 def braking_room(region: SafeRegion, cap: int = MAX_CHAINS) -> BrakingRoom:

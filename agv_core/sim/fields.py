@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -119,7 +120,7 @@ class FieldSpec:
     def __post_init__(self) -> None:
         _check_spec(self)
 
-    @property
+    @cached_property
     def start_free(self) -> float:
         """Where the obstacle zone begins [m]: ``start_clear``, or with ``stop_room`` at least
         the stopping distance from the start speed plus ``stop_room`` (rounded to mm)."""
