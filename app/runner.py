@@ -148,7 +148,7 @@ class Runner:
 
     def _run_cycle(self) -> None:
         with self._lock:
-            self._step_requested = False
+            stepped, self._step_requested = self._step_requested, False
         states: list[PlantState] = []
         sim = self.sim
         # What the cycle's candidates are scored with: the planner's aim point and weights now.
@@ -171,7 +171,7 @@ class Runner:
             self._frames = [*self._frames[-(KEPT_FRAMES - 1) :], frame]
             self._forget(self._display_t(time.perf_counter()))
             self._cycles += 1
-            if not self.playing:
+            if stepped and not self.playing:  # Step shows its cycle; a paused lookahead not
                 self._anchor(self._buffer_end())
 
     # -- timeline ---------------------------------------------------------------------------
@@ -311,6 +311,9 @@ class Runner:
             t = min(wanted, end)
             if lagging:
                 self._anchor(end)
+            elif self.playing and wanted >= end and self.sim.outcome != "running":
+                self._anchor(end)  # the run is over and shown to its end: Play is offered again
+                self.playing = False
             i = bisect.bisect_right(self._times, t) - 1
             state = self._states[max(i, 0)]
             pose = self._pose(max(i, 0), t)
@@ -346,10 +349,12 @@ class Runner:
                 self._anchor(min(self._anchor_t, self._buffer_end()))
                 self.playing = True
 
-    def pause(self) -> None:
+    def pause(self, at: float | None = None) -> None:
+        """Stop the display where it is, or back at time ``at`` if it has passed it."""
         with self._lock:
             if self.playing:
-                self._anchor(min(self._display_t(time.perf_counter()), self._buffer_end()))
+                shown = min(self._display_t(time.perf_counter()), self._buffer_end())
+                self._anchor(shown if at is None else min(shown, at))
                 self.playing = False
 
     def step(self) -> None:

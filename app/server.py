@@ -185,7 +185,7 @@ class PlannerApp:
 
     def _pause_on_events(self, view: View) -> None:
         """Pause (when Pause on events is on) once the display reaches a cycle with an event."""
-        run = id(self.runner.sim)
+        run = view.run
         if run != self._event_run:
             self._event_run, self._announced = run, -1
         for r in self.runner.records():
@@ -195,7 +195,7 @@ class PlannerApp:
                 break
             self._announced = r.index
             if view.playing and self.panel.pause_on_events.value:
-                self.runner.pause()
+                self.runner.pause(at=r.t)  # the cycle with the event, however late this draw
                 self._notifier(None)(
                     "Paused",
                     f"{describe(r)} (cycle {r.index}, marked on the Timeline); Play goes on",

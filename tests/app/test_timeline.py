@@ -10,6 +10,7 @@ from agv_core.sim.scenario import load
 from app.catalogue import DEFAULT_SCENARIO
 from app.panel import baseline_line
 from app.timeline import MAX_RECORDS, STATES_EVERY, Baseline, Record, events_of
+from tests.app.small_fields import WALL_AHEAD
 from tests.app.test_app_inprocess import wait_for
 
 
@@ -150,3 +151,26 @@ def test_the_readout_compares_the_times_to_goal(app):
     assert line == (
         "**baseline** (paper_s1, variable): reached the goal at 27.5 s; this run 26.0 s (-1.5 s)"
     )
+
+
+def test_play_pauses_at_each_event_cycle_and_stops_at_the_end_of_the_run(app):
+    assert app.upload("wall_ahead.toml", WALL_AHEAD.encode(), lambda *note: None)
+    wait_for(lambda: app.runner.sim.scenario.name == "wall_ahead", what="the upload")
+    updates = app.updates
+    wait_for(lambda: app.updates > updates + 1, what="a draw of the new run")
+    paused_at = []
+    for _ in range(10):
+        announced = app._announced
+        app.runner.play()
+        wait_for(lambda a=announced: app._announced > a and not app.runner.playing, 120, "a pause")
+        paused_at.append(app.runner.view().t)
+        if app.runner.sim.outcome != "running":
+            break
+    # Every cycle falls back (the wall is nearer than the stopping distance), and the display
+    # stops at the start of each, one replanning period (0.5 s) apart, however late a draw is.
+    assert paused_at == pytest.approx([0.5 * k for k in range(len(paused_at))])
+    assert app.runner.sim.outcome == "collision" and len(paused_at) >= 2
+    app.runner.play()  # on to the collision itself, where the run is over: Play is offered again
+    wait_for(lambda: not app.runner.playing, 60, "the end of the run")
+    end = app.runner.view()
+    assert end.outcome == "collision" and end.t == app.runner.sim.plant.state.t

@@ -24,6 +24,7 @@ from app.legend import WEIGHT_MEANINGS, legend_entries
 from app.panel import WEIGHT_SLIDERS
 from app.runner import WEB_PLANNER
 from app.server import PlannerApp
+from tests.app.small_fields import SHORT, WALL_AHEAD
 from tests.browser.test_web_planner import (
     GIZMO_LINES,
     GIZMO_SHOWN,
@@ -473,18 +474,31 @@ def test_a_clicked_obstacle_grows_with_the_button(session):
     page.mouse.click(x, y)
     page.get_by_text("Selected obstacle: 0").wait_for(timeout=60000)
     before = app.runner.scenario.world().obstacles[0].area
+    width = page.evaluate(PRISM, "/obstacles/o0/prism")["width"]
     page.get_by_role("button", name="Grow").click()
     wait_for(
         lambda: app.runner.scenario.world().obstacles[0].area == pytest.approx(before * 1.5625),
         60,
         "the obstacle to grow",
     )
+    page.wait_for_function(
+        f"() => ({PRISM})('/obstacles/o0/prism').width > {width} * 1.2", timeout=60000
+    )
+    grown = page.evaluate(PRISM, "/obstacles/o0/prism")["width"]
     page.get_by_role("button", name="Undo last edit").click()
     wait_for(lambda: app.runner.scenario == load(DEFAULT_SCENARIO), 60, "the undo")
     # Grown on and on, o0 (140 m ahead of the start) reaches the truck: that edit is refused
     # with a notification in the page, and the field stays as it was.
     page.get_by_text("Selected obstacle: none").wait_for(timeout=60000)
-    page.mouse.click(x, y)  # the undo took the grown one away: select o0 again
+    # The undo took the grown one away: select o0 again once the page draws it as it was
+    # (a click on the grown one, still drawn, selects nothing).
+    page.wait_for_function(
+        f"() => {{ try {{ return ({PRISM})('/obstacles/o0/prism').width"
+        f" < {grown} - 0.1; }} catch (e) {{ return false; }} }}",
+        timeout=60000,
+    )
+    next_frames(page, 3)
+    page.mouse.click(x, y)
     page.get_by_text("Selected obstacle: 0").wait_for(timeout=60000)
     refused = page.locator(".mantine-Notification-root", has_text="Resize refused")
     for _ in range(25):  # 1.25 ** 25: far more than o0 needs to reach the truck
@@ -589,37 +603,6 @@ def test_space_plays_and_pauses_s_steps_and_r_resets(session):
     page.keyboard.press("Escape")
 
 
-def _scenario(name: str, goal: tuple[float, float], obstacles: str = "") -> str:
-    """A scenario file: the truck at the origin heading +x at 20 m/s, a 5 m goal circle."""
-    return f"""name = "{name}"
-
-[start]
-x = 0.0
-y = 0.0
-heading_deg = 0.0
-speed = 20.0
-
-[goal]
-x = {goal[0]}
-y = {goal[1]}
-approach_deg = 0.0
-tolerance = 5.0
-{obstacles}
-[sim]
-max_time = 20.0
-"""
-
-
-# A truck at 20 m/s with a wall across its way 25 m ahead: stopping takes U^2 / 2a = 43 m at
-# its largest deceleration (4.7 m/s^2, agv_core/sim/truck.py), so no plan is feasible
-# (fallback) and it collides.
-WALL_AHEAD = _scenario(
-    "wall_ahead",
-    (200.0, 0.0),
-    "\n[[obstacles]]\npolygon = [[25.0, -60.0], [30.0, -60.0], [30.0, 60.0], [25.0, 60.0]]\n",
-)
-# A goal 70 m ahead and 8 m to the left of a truck at 20 m/s: reached in about 3 s, steering.
-SHORT = _scenario("short", (70.0, 8.0))
 TIMELINE_MARKS = """() => {
   const s = document.querySelector("[data-test-slider='Replanning cycle']");
   let e = s;
@@ -648,8 +631,14 @@ def test_an_event_is_marked_on_the_timeline_and_pauses_with_a_notification(sessi
     for _ in range(10):  # Play goes on, to the next event, until the run ends
         if app.runner.sim.outcome != "running":
             break
+        announced = app._announced
         page.get_by_role("button", name="Play", exact=True).click()
-        wait_for(lambda: not app.runner.playing, 120, "the next pause")
+        # The click reaches the server a little later: wait for the next event's pause.
+        wait_for(
+            lambda a=announced: app._announced > a and not app.runner.playing,
+            120,
+            "the next pause",
+        )
     assert app.runner.sim.outcome == "collision"
     n = len(app.runner.records())
     assert page.evaluate(SLIDER_NEAR_LABEL, "Replanning cycle")
