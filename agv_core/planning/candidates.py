@@ -85,7 +85,8 @@ class Step:
 
     ``xi0`` is the Eq. (3) state and ``goal`` the goal's position, both in the frame translated
     to ``origin`` (the truck's position); ``T_p_min`` the horizon floor (Eq. 13); ``U_floor``
-    the lowest planned speed (``PlannerSettings.speed_floor``);
+    the lowest planned speed (``PlannerSettings.speed_floor``) and ``s_max`` the steering-rate
+    bound (``PlannerSettings.steer_rate``);
     ``stop_decel`` the largest deceleration of the envelope (Eq. 9, 25), which the truck may
     use a share of to stop before a closed sub-region's far lines; ``reach`` how far from the
     start a plan can end by each time (pruning only, ``bound.step_reach``).
@@ -105,6 +106,7 @@ class Step:
     budget: StepBudget = field(compare=False)
     reach: Reach | None = field(default=None, compare=False)
     U_floor: float = 0.0
+    s_max: float | None = None
 
 
 def new_step(
@@ -122,6 +124,7 @@ def new_step(
     origin = (state.x, state.y)
     xi0 = state.xi0(origin, s.mode == "constant")
     floor = s.speed_floor(float(xi0[IU]))
+    s_max = s.steer_rate(float(xi0[IU]), vehicle)
     xi0[IU] = U0 = max(xi0[IU], floor)
     return Step(
         settings=s,
@@ -138,6 +141,7 @@ def new_step(
         budget=step_budget(s.budget, s.step_time_cap),
         reach=step_reach(s, vehicle, xi0) if s.prune else None,
         U_floor=floor,
+        s_max=s_max,
     )
 
 
@@ -407,6 +411,7 @@ def pose(
             T_p_max=s.T_p_max,
             T_phase_min=s.T_phase_min,
             U_floor=step.U_floor,
+            s_max=step.s_max,
         )
     )
     args = {"x0": ocp.pack(nodes), "p": params.vector(), **bounds}

@@ -103,13 +103,15 @@ class OCPParameters:
 @dataclass(frozen=True)
 class OCPBounds:
     """Per-solve bounds that are not parameters: mode, the horizon of Eq. (13) and the lowest
-    planned speed (max of U_min, Eq. 8, and ``U_floor``)."""
+    planned speed (max of U_min, Eq. 8, and ``U_floor``); ``s_max`` the steering-rate bound of
+    Eq. (7) [rad/s], the vehicle's ``s_max`` unless given (``PlannerSettings.steer_rate``)."""
 
     constant_speed: bool
     T_p_min: float
     T_p_max: float
     T_phase_min: float
     U_floor: float = 0.0
+    s_max: float | None = None
 
 
 @dataclass(frozen=True)
@@ -327,7 +329,8 @@ class MultiPhaseOCP:
         x_lo = np.array([-big, -big, -big, U_lo, -big, -big, -p.delta_max, -6.0])
         x_hi = np.array([big, big, big, p.U_max, big, big, p.delta_max, 4.0])
         J_lim = 0.0 if b.constant_speed else p.J_max
-        z_lo, z_hi = np.array([-p.s_max, -J_lim]), np.array([p.s_max, J_lim])
+        s_max = p.s_max if b.s_max is None else b.s_max
+        z_lo, z_hi = np.array([-s_max, -J_lim]), np.array([s_max, J_lim])
         lbx = self.layout.tile(x_lo, z_lo, b.T_phase_min, 0.0)
         ubx = self.layout.tile(x_hi, z_hi, b.T_p_max, big)
         lbg, ubg = self.lbg.copy(), self.ubg.copy()

@@ -7,6 +7,7 @@ IPOPT options) select a cached solver.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -19,6 +20,7 @@ from agv_core.checks import (
 from agv_core.codegen import CODEGEN_MODES, Codegen
 from agv_core.planning.budget import BUDGETS, Budget
 from agv_core.planning.footprint import FOOTPRINTS, Footprint
+from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import LOW_SPEED_MODELS, LowSpeedBlend, LowSpeedModel
 
 Mode = Literal["variable", "constant"]
@@ -122,6 +124,12 @@ class PlannerSettings:
       the paper's floor: IPOPT's barrier sees the bound at every node, and with 0.1 m/s a run
       at 6-8 m/s took other iterates and failed, docs/decisions.md). Stopping is the braking
       fallback's job.
+    - ``walking_steer_rate_deg``: the steering-rate bound, Eq. (7), of a step that starts below
+      U_high = 4 m/s with the kinematic blend (``steer_rate``), in place of the truck's s_max
+      (5 deg/s). The yaw rate U tan(delta)/L changes at about (U/L) s_f: 20 deg/s at 4 m/s is
+      0.42 rad/s^2, what 5 deg/s gives at 16 m/s; at walking speed a 5 m kerb needs the wheels
+      near full lock within a few metres, 6 s away at 5 deg/s. The plant's actuator turns at
+      up to 30 deg/s (``plant.params``). Faster starts keep s_max.
     - ``low_speed_model``: the planning model's lateral rows at walking speed
       (``planning_model.LowSpeedBlend``): "kinematic" (the default) the kinematic bicycle up to
       1 m/s, blended into the paper's Eq. (14) up to 4 m/s and the paper's alone from there;
@@ -204,6 +212,7 @@ class PlannerSettings:
     stop_decel_share: float = 0.5
     footprint: Footprint = "point"
     low_speed_model: LowSpeedModel = "kinematic"
+    walking_steer_rate_deg: float = 20.0
     body_circles: int = 3
     warm_start: bool = True
     guess_tolerance: float = 1.0
@@ -249,7 +258,7 @@ class PlannerSettings:
         require_positive(
             self, "U_threshold", "R_lidar", "T_p_min", "range_share", "T_phase_min", "t_exec",
             "solve_time_cap", "warm_solve_time_cap", "step_time_cap", "max_region_violation",
-            "guess_tolerance", "stop_decel_share",
+            "guess_tolerance", "stop_decel_share", "walking_steer_rate_deg",
         )  # fmt: skip
         require_ordered(self, "T_p_min", "T_p_max")
         for name in INTEGER_FIELDS:
@@ -269,6 +278,14 @@ class PlannerSettings:
         if self.low_speed_model == "kinematic" and walking:
             return self.U_floor
         return max(self.U_floor, PAPER_MODEL_U_FLOOR)
+
+    def steer_rate(self, start_speed: float, vehicle: VehicleParams) -> float:
+        """The steering-rate bound of a step from ``start_speed`` [rad/s]: the truck's s_max,
+        or ``walking_steer_rate_deg`` from a start below U_high (4 m/s) with the blend."""
+        walking = start_speed < LowSpeedBlend().U_high
+        if self.low_speed_model == "kinematic" and walking:
+            return math.radians(self.walking_steer_rate_deg)
+        return vehicle.s_max
 
 
 def horizon_floor(U0: float, a_x_min_at_U0: float, settings: PlannerSettings) -> float:

@@ -135,3 +135,23 @@ def test_below_1_m_s_the_papers_model_exceeds_a_replans_iterations_and_the_blend
     _, blended = solve_at_floor(cache, "kinematic", 0.5, 0.1)
     assert paper["iter_count"] == cap and not paper["success"]
     assert blended["success"] and blended["iter_count"] < cap / 2
+
+
+def test_from_walking_speed_the_wheels_turn_faster_than_the_papers_s_max():
+    """A step that starts below U_high = 4 m/s with the blend may steer at up to
+    ``walking_steer_rate_deg`` (20 deg/s, Eq. 7's bound in place of the truck's 5 deg/s): from
+    3 m/s into the tight corner its plan steers faster than 5 deg/s at some node; the paper's
+    model keeps 5 deg/s."""
+    s_walk = math.radians(SETTINGS.walking_steer_rate_deg)
+    blended, paper = plan_corner("kinematic", 3.0), plan_corner("none", 3.0)
+    assert blended.success and paper.success
+    s_f = {name: c.solution.nodes.Z[0] for name, c in (("blend", blended), ("paper", paper))}
+    assert np.max(np.abs(s_f["blend"])) <= s_walk + 1e-6
+    assert np.max(np.abs(s_f["blend"])) > 1.5 * P.s_max
+    assert np.max(np.abs(s_f["paper"])) <= P.s_max + 1e-6
+
+
+def test_the_steering_rate_bound_follows_the_start_speed_and_the_model():
+    assert SETTINGS.steer_rate(3.9, P) == pytest.approx(math.radians(20.0))
+    assert SETTINGS.steer_rate(4.0, P) == P.s_max
+    assert replace(SETTINGS, low_speed_model="none").steer_rate(0.5, P) == P.s_max
