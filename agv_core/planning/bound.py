@@ -213,6 +213,7 @@ def lower_bound(
     front_offset: float = 0.0,
     jerk: bool = True,
     cutoff: float = math.inf,
+    slack: float | None = None,
 ) -> float:
     """LB of the module docstring for a sequence whose last sub-region has ``last_rows``
     (local frame, unit normals, padding rows included or not), from the Eq. (3) state ``xi0``
@@ -223,14 +224,16 @@ def lower_bound(
     ``jerk`` False: the jerk term counted as 0 (E_min = 0, the bound of the reach alone; also
     at constant speed, where J_x = 0). ``cutoff``: below inf, a bound that is only sure to
     exceed ``cutoff`` whenever the exact one does (the pruning test needs no more): if the
-    jerk term leaves the bound below the cutoff, the bound without it.
+    jerk term leaves the bound below the cutoff, the bound without it. ``slack``: the
+    sub-region slack the candidate is accepted with (``candidates.slack_allowed``), by
+    default ``max_region_violation``.
 
     On the grid of ``reach_.t``, T in [t_k, t_k+1] costs at least w_t t_k plus the goal term
     at d(t_k+1), as w_t T grows and d(T) shrinks with T."""
     s, w = settings, settings.weights
     start = np.asarray(xi0[:2], float)
     range_ = s.R_lidar * math.sqrt(1.0 + ROW_TOLERANCE)
-    grow = s.max_region_violation + ROW_TOLERANCE
+    grow = (s.max_region_violation if slack is None else slack) + ROW_TOLERANCE
     limit = range_ + front_offset  # the rows keep the front point, the range the axle's
     polygon = terminal_polygon(np.asarray(last_rows, float), start, limit, grow)
     if len(polygon) < 3:

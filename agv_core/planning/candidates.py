@@ -24,7 +24,7 @@ from agv_core.planning.executor import (
     SolveResult,
 )
 from agv_core.planning.footprint import Circles, body_rows, body_violation, footprint_circles
-from agv_core.planning.halfplanes import HalfPlaneRegion, local_padded_rows, rows_of
+from agv_core.planning.halfplanes import HalfPlaneRegion, excess, local_padded_rows, rows_of
 from agv_core.planning.ocp import (
     IPSI,
     IU,
@@ -331,8 +331,8 @@ def _pruned(label: tuple[int, ...], bound: float) -> Candidate:
 class Posed:
     """What scoring a candidate's solve needs: its OCP, the kind of its initial guess, the
     bounds of its constraint rows, (pruning only) its lower bound on J without the jerk term
-    and the bound with it (``refine(cutoff=...)``, ``bound.lower_bound``), and whether IPOPT is
-    warm-started."""
+    and the bound with it (``refine(cutoff=...)``, ``bound.lower_bound``), whether IPOPT is
+    warm-started, and how far [m] the start lies outside the first sub-region."""
 
     ocp: MultiPhaseOCP
     guess: str
@@ -340,6 +340,7 @@ class Posed:
     ubg: np.ndarray
     lower_bound: float = math.nan
     warm: bool = False
+    start_outside: float = 0.0
     refine: Callable[..., float] | None = field(default=None, compare=False)
 
 
@@ -418,11 +419,13 @@ def pose(
     if warm:
         args.update(lam_x0=guess.source.lam_x, lam_g0=guess.source.lam_g)
     bound, refine = math.nan, None
+    start_outside = max(0.0, float(excess(rows[0], np.zeros(1), np.zeros(1))[0]))
     if step.reach is not None:
         front = offsets[0] if offsets else 0.0
         refine = partial(
-            lower_bound, s, step.xi0, step.goal, step.T_p_min, rows[-1], step.reach, front
-        )
+            lower_bound, s, step.xi0, step.goal, step.T_p_min, rows[-1], step.reach, front,
+            slack=slack_allowed(s, start_outside),
+        )  # fmt: skip
         bound = refine(jerk=False)
     posed = Posed(
         ocp=ocp,
@@ -432,6 +435,7 @@ def pose(
         lower_bound=bound,
         warm=warm,
         refine=refine,
+        start_outside=start_outside,
     )
     return SolveJob(key, args), posed
 
@@ -478,10 +482,19 @@ def _violation(g: np.ndarray | None, posed: Posed) -> float:
     return float(max(np.max(posed.lbg - g), np.max(g - posed.ubg), 0.0))
 
 
+def slack_allowed(settings: PlannerSettings, start_outside: float) -> float:
+    """The largest sub-region slack [m] of a usable plan: ``max_region_violation``, plus how
+    far the start already lies outside its first sub-region (at most as much again). The
+    nodes just after the start cannot be farther inside than the start, and braking instead
+    would stop the truck out there."""
+    tol = settings.max_region_violation
+    return tol + min(start_outside, tol)
+
+
 def score(step: Step, label: tuple[int, ...], posed: Posed, result: SolveResult) -> Candidate:
     """The candidate of a solve: usable (``success``) if IPOPT converged, or stopped at its cap
     at an iterate within ``FEASIBLE_TOL`` of every row, with the sub-region slack (Eq. 22, soft)
-    within ``max_region_violation`` and a finite cost J (Eq. 26)."""
+    within ``slack_allowed`` and a finite cost J (Eq. 26)."""
     s, ocp = step.settings, posed.ocp
     work = 0.0 if result.status == SKIPPED else solve_work(ocp.n_w, result.iterations)
     if result.x is None:
@@ -508,7 +521,8 @@ def score(step: Step, label: tuple[int, ...], posed: Posed, result: SolveResult)
     feasible = converged or (
         result.status in CAP_STATUSES and _violation(result.g, posed) <= FEASIBLE_TOL
     )
-    success = feasible and max_violation <= s.max_region_violation and math.isfinite(cost)
+    allowed = slack_allowed(s, posed.start_outside)
+    success = feasible and max_violation <= allowed and math.isfinite(cost)
     return Candidate(
         sequence=label,
         status=result.status,
