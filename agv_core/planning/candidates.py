@@ -332,15 +332,15 @@ class Posed:
     """What scoring a candidate's solve needs: its OCP, the kind of its initial guess, the
     bounds of its constraint rows, (pruning only) its lower bound on J without the jerk term
     and the bound with it (``refine(cutoff=...)``, ``bound.lower_bound``), whether IPOPT is
-    warm-started, and how far [m] the start lies outside the first sub-region."""
+    warm-started, and the sub-region slack [m] it is usable with (``slack_allowed``)."""
 
     ocp: MultiPhaseOCP
     guess: str
     lbg: np.ndarray
     ubg: np.ndarray
+    slack: float
     lower_bound: float = math.nan
     warm: bool = False
-    start_outside: float = 0.0
     refine: Callable[..., float] | None = field(default=None, compare=False)
 
 
@@ -420,11 +420,12 @@ def pose(
         args.update(lam_x0=guess.source.lam_x, lam_g0=guess.source.lam_g)
     bound, refine = math.nan, None
     start_outside = max(0.0, float(excess(rows[0], np.zeros(1), np.zeros(1))[0]))
+    slack = slack_allowed(s, start_outside)
     if step.reach is not None:
         front = offsets[0] if offsets else 0.0
         refine = partial(
             lower_bound, s, step.xi0, step.goal, step.T_p_min, rows[-1], step.reach, front,
-            slack=slack_allowed(s, start_outside),
+            slack=slack,
         )  # fmt: skip
         bound = refine(jerk=False)
     posed = Posed(
@@ -434,8 +435,8 @@ def pose(
         ubg=bounds["ubg"],
         lower_bound=bound,
         warm=warm,
+        slack=slack,
         refine=refine,
-        start_outside=start_outside,
     )
     return SolveJob(key, args), posed
 
@@ -521,8 +522,7 @@ def score(step: Step, label: tuple[int, ...], posed: Posed, result: SolveResult)
     feasible = converged or (
         result.status in CAP_STATUSES and _violation(result.g, posed) <= FEASIBLE_TOL
     )
-    allowed = slack_allowed(s, posed.start_outside)
-    success = feasible and max_violation <= allowed and math.isfinite(cost)
+    success = feasible and max_violation <= posed.slack and math.isfinite(cost)
     return Candidate(
         sequence=label,
         status=result.status,

@@ -271,19 +271,22 @@ class PlannerSettings:
                 raise ValueError(f"PlannerSettings.{name} must be >= 2, got {getattr(self, name)}")
         require_non_negative(self, "coarse_speed")
 
+    def walking(self, start_speed: float) -> bool:
+        """Whether a step from ``start_speed`` gets the walking-speed bounds: a start below
+        U_high (4 m/s) with the kinematic blend."""
+        return self.low_speed_model == "kinematic" and start_speed < LowSpeedBlend().U_high
+
     def speed_floor(self, start_speed: float) -> float:
-        """The lowest planned speed of a step from ``start_speed``: ``U_floor`` from a start
-        below U_high (4 m/s) with the blend, else at least ``PAPER_MODEL_U_FLOOR``."""
-        walking = start_speed < LowSpeedBlend().U_high
-        if self.low_speed_model == "kinematic" and walking:
+        """The lowest planned speed of a step from ``start_speed``: ``U_floor`` for a walking
+        step, else at least ``PAPER_MODEL_U_FLOOR``."""
+        if self.walking(start_speed):
             return self.U_floor
         return max(self.U_floor, PAPER_MODEL_U_FLOOR)
 
     def steer_rate(self, start_speed: float, vehicle: VehicleParams) -> float:
-        """The steering-rate bound of a step from ``start_speed`` [rad/s]: the truck's s_max,
-        or ``walking_steer_rate_deg`` from a start below U_high (4 m/s) with the blend."""
-        walking = start_speed < LowSpeedBlend().U_high
-        if self.low_speed_model == "kinematic" and walking:
+        """The steering-rate bound of a step from ``start_speed`` [rad/s]:
+        ``walking_steer_rate_deg`` for a walking step, else the truck's s_max."""
+        if self.walking(start_speed):
             return math.radians(self.walking_steer_rate_deg)
         return vehicle.s_max
 
