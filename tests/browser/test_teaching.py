@@ -291,6 +291,13 @@ def test_an_edit_shows_in_the_dropdown_and_picking_the_name_again_reloads_it(ses
     wait_for(lambda: dropdown.input_value() == "paper_s1 (edited)", what="the edit to show")
     # Where the page draws it: ahead of the truck as the page draws that, in free space.
     page.wait_for_function(HAS, arg="/obstacles/o3/prism", timeout=60000)
+    # The truck may still be drawn where an earlier step left it: wait for its current pose.
+    page.wait_for_function(
+        f"(n) => {{ const [a, r] = ({AHEAD_OF_TRUCK})(n);"
+        " return a >= 40.0 && a <= 110.0 && Math.abs(r) <= 20.0; }",
+        arg="/obstacles/o3",
+        timeout=60000,
+    )
     ahead, right = page.evaluate(AHEAD_OF_TRUCK, "/obstacles/o3")
     assert 40.0 <= ahead <= 110.0 and abs(right) <= 20.0  # the truck is about 5 m long
     added = app.runner.scenario.obstacles[3].polygon()
