@@ -534,6 +534,7 @@ def score(step: Step, label: tuple[int, ...], posed: Posed, result: SolveResult)
         max_violation=max_violation,
         initial_guess=posed.guess,
         converged=converged,
+        feasible=feasible,
         solution=solution,
         work_s=work,
         lower_bound=posed.lower_bound,

@@ -159,6 +159,7 @@ class Candidate:
 
     ``success``: usable (IPOPT converged, or stopped by its cap at an iterate that meets every
     constraint: then ``converged`` is False) with sub-region slack within the tolerance.
+    ``feasible``: converged or stopped at such an iterate, whatever its slack.
     ``work_s``: the solver work it took in work seconds (``agv_core.planning.budget``), whatever
     the budget; ``solve_time_s`` is the wall time.
     ``max_violation``: largest sub-region slack at a node [m]; ``initial_guess``: "shifted"
@@ -180,6 +181,7 @@ class Candidate:
     max_violation: float = float("nan")
     initial_guess: str = "none"
     converged: bool = False
+    feasible: bool = False
     solution: object | None = field(default=None, repr=False, compare=False)
     work_s: float = 0.0
     lower_bound: float = float("nan")

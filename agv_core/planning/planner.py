@@ -28,6 +28,7 @@ from agv_core.planning.executor import ProcessExecutor, SerialExecutor
 from agv_core.planning.fallback import fallback_plan
 from agv_core.planning.footprint import footprint_circles
 from agv_core.planning.halfplanes import HalfPlaneRegion, SafeRegionTest, union_test
+from agv_core.planning.keep_out import KeepOut
 from agv_core.planning.ocp import OCPShape
 from agv_core.planning.plan import Candidate, Goal, Plan, PlanningState
 from agv_core.planning.room import BrakingRoom
@@ -43,6 +44,17 @@ def choose(candidates: Sequence[Candidate]) -> int | None:
     best = None
     for i, c in enumerate(candidates):
         if c.success and math.isfinite(c.cost) and (best is None or c.cost < candidates[best].cost):
+            best = i
+    return best
+
+
+def choose_clear(candidates: Sequence[Candidate], keep_out: KeepOut) -> int | None:
+    """Index of the cheapest feasible candidate that ``keep_out`` clears, or None."""
+    best = None
+    for i, c in enumerate(candidates):
+        usable = c.feasible and c.trajectory is not None and math.isfinite(c.cost)
+        cheaper = best is None or c.cost < candidates[best].cost
+        if usable and cheaper and keep_out.clear(c.trajectory):
             best = i
     return best
 
@@ -125,6 +137,7 @@ class Planner:
         elapsed: float | None = None,
         closed: Sequence[bool] | None = None,
         room: BrakingRoom | None = None,
+        keep_out: KeepOut | None = None,
     ) -> Plan:
         """Solve every sequence, compare, and return the plan to execute (never raises on a solve).
 
@@ -137,6 +150,9 @@ class Planner:
         is where a braking fallback may go (default: with no ``safe_region``, the sequences'
         sub-regions, each sequence a chain to follow, ``room.BrakingRoom.of_sequences``; with
         one, the braking plans are judged by ``safe_region`` alone and follow no chain).
+        ``keep_out``: with moving obstacles, a feasible candidate (``Candidate.feasible``) that
+        leaves its sub-regions may still be driven if it keeps out of the obstacles at each of
+        its times (``keep_out.KeepOut``; the cheapest such one, before any fallback).
         """
         start = self.clock()
         step = self._step(state, goal, self.settings.t_exec if elapsed is None else elapsed)
@@ -148,7 +164,15 @@ class Planner:
         candidates, built = solve_candidates(step, sequences, labels, closed, solvers)
         self.builds += built
         chosen = choose(candidates)
-        if chosen is None:
+        cleared = None
+        if chosen is None and keep_out is not None:
+            cleared = choose_clear(candidates, keep_out)
+        if cleared is not None:
+            plan = replace(
+                self._execute(candidates, cleared),
+                reason="cheapest candidate clear of the moving obstacles at each of its times",
+            )
+        elif chosen is None:
             safe = safe_region or union_test(
                 [r for seq in sequences for r in seq], step.settings.max_region_violation
             )

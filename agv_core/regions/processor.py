@@ -32,7 +32,7 @@ from agv_core.regions.simplify import free_boundary
 from agv_core.regions.types import SafeRegion, SubRegion, readonly, row_views
 from agv_core.sensing.lidar import Scan
 
-__all__ = ["process"]
+__all__ = ["process", "safe_area"]
 
 TURN_STEP = 2.0  # [m]: spacing of the points of the reach test's braking turns
 NEAR_TOL = 0.05  # [m]: sub-regions this much farther from the sensor count as as near
@@ -287,6 +287,37 @@ def _world_rings(
     return tuple(row_views(world, np.bincount(ring, minlength=len(rings)).tolist()))
 
 
+def _safe(scan: Scan, settings: RegionSettings):
+    """The simplified boundary and the safe area (margin applied), in the sensor frame."""
+    params = scan.params
+    fov, cyclic = np.deg2rad(params.fov_deg), params.full_circle
+    offsets = _relative_offsets(scan)
+    order = np.argsort(offsets) if cyclic else slice(None)
+    distance = settings.margin + settings.simplify_tol
+    boundary = free_boundary(
+        offsets[order],
+        scan.ranges[order],
+        scan.hit[order],
+        params.range,
+        np.deg2rad(params.resolution_deg),
+        cyclic,
+        settings,
+        range_offset=distance,
+    )
+    safe = erode(free_polygon(boundary.ring, fov, cyclic), distance, settings.mitre_limit)
+    return boundary, safe
+
+
+def safe_area(scan: Scan, settings: RegionSettings) -> shapely.Geometry:
+    """The scan's safe area in world coordinates: what the processor partitions (the free
+    space seen, simplified, eroded by the margin), without its partition."""
+    if len(scan.ranges) == 0:
+        return shapely.Polygon()
+    sensor, rot = np.array([scan.x, scan.y]), _rotation(scan.heading)
+    _, safe = _safe(scan, settings)
+    return shapely.transform(safe, lambda points: _to_world(points, sensor, rot))
+
+
 def process(
     scan: Scan,
     settings: RegionSettings,
@@ -313,20 +344,7 @@ def process(
         return _empty(scan, settings, radius)
     params = scan.params
     fov, cyclic = np.deg2rad(params.fov_deg), params.full_circle
-    offsets = _relative_offsets(scan)
-    order = np.argsort(offsets) if cyclic else slice(None)
-    distance = settings.margin + settings.simplify_tol
-    boundary = free_boundary(
-        offsets[order],
-        scan.ranges[order],
-        scan.hit[order],
-        params.range,
-        np.deg2rad(params.resolution_deg),
-        cyclic,
-        settings,
-        range_offset=distance,
-    )
-    safe = erode(free_polygon(boundary.ring, fov, cyclic), distance, settings.mitre_limit)
+    boundary, safe = _safe(scan, settings)
     origin = sweep_origin(safe)
     moved = bool(np.any(origin))
     around = shapely.affinity.translate(safe, -origin[0], -origin[1]) if moved else safe

@@ -65,6 +65,7 @@ class TrackingSettings:
     reach: float = 3.0  # how far ahead of the sensor the truck's margin reaches
     clearance: float = 3.0  # a sweep is cut before it comes this close to the sensor
     thickness: float = 0.5  # a sweep is widened by this (the seen face has no depth)
+    keep_out_spread: float = 0.1  # a seen one's place a plan keeps out of widens this fast
 
     def __post_init__(self) -> None:
         names = ("gap", "max_extent", "gate", "max_speed", "window", "pass_length", "slow_speed")
@@ -81,6 +82,7 @@ class TrackingSettings:
             "reach",
             "clearance",
             "thickness",
+            "keep_out_spread",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):

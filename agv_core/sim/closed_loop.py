@@ -26,7 +26,9 @@ import numpy as np
 import shapely
 
 from agv_core.planning.fallback import MAX_CHAINS
+from agv_core.planning.footprint import body_circles
 from agv_core.planning.halfplanes import union_test
+from agv_core.planning.keep_out import KeepOut, MovingObstacle
 from agv_core.planning.plan import Goal, Plan, PlanningState
 from agv_core.planning.planner import Planner
 from agv_core.planning.room import BrakingRoom
@@ -36,7 +38,7 @@ from agv_core.plant.background import compile_plant_in_background
 from agv_core.plant.driver import Driver, Reference
 from agv_core.plant.params import PlantParams
 from agv_core.plant.plant import Plant, PlantInputs, PlantState
-from agv_core.regions.processor import process
+from agv_core.regions.processor import process, safe_area
 from agv_core.regions.sequences import direction_score, shortest_paths
 from agv_core.regions.settings import RegionSettings
 from agv_core.regions.types import RegionSequence, SafeRegion, SubRegion
@@ -53,6 +55,7 @@ Outcome = Literal["running", "reached", "collision", "lift_off", "timeout", "stu
 STOPPED_SPEED = 0.3
 SLOWER_SPEEDS = (0.75, 0.5, 0.3)
 POCKET_DEPTH_TOL = 5.0  # [m]: closed sub-regions this close to the deepest count as as deep
+BODY_CIRCLES = 3  # circles over the body for the keep-out of moving obstacles
 
 
 _CACHES: dict[VehicleParams, SolverCache] = {}
@@ -292,9 +295,11 @@ class Simulation:
             return self.frame
         state = self.plant.state
         sensed = self._scan(state)
-        perceived, tracks = self._predicted(self._perceived(sensed), state)
-        region = self._partition(perceived, max(state.u, 0.0))
-        plan = self._plan(state, region)
+        perceived = self._perceived(sensed)
+        predicted, tracks = self._predicted(perceived, state)
+        region = self._partition(predicted, max(state.u, 0.0))
+        keep_out = None if predicted is perceived else self._keep_out(perceived, state.t)
+        plan = self._plan(state, region, keep_out)
         self._record_replan(plan)
         self._execute(plan, on_step)
         # a moving track kept out of view still sweeps the predicted scan (``_predicted``)
@@ -358,6 +363,29 @@ class Simulation:
         kept = self.tracker.tracks  # also the moving ones out of view, predicted to state.t
         return predicted_scan(perceived, kept, U, top, self.tracker.settings, state.t), tracks
 
+    def _keep_out(self, perceived: Scan, t: float) -> KeepOut:
+        """The moving tracks predicted from ``t`` on, and the safe area of the scan before the
+        sweeps (``keep_out.KeepOut``): a plan that leaves the swept region may still keep out
+        of both at each of its times. The widening is the sweeps' (``thickness`` and
+        ``spread`` times the time unseen), and grows by ``keep_out_spread`` per second
+        ahead."""
+        s = self.tracker.settings
+        moving = tuple(
+            MovingObstacle(
+                track.at(t).points, track.velocity, s.thickness + s.spread * max(t - track.t, 0.0)
+            )
+            for track in self.tracker.tracks
+            if track.moving(s)
+        )
+        return KeepOut(
+            moving,
+            safe_area(perceived, self.region_settings),
+            body_circles(self.vehicle, BODY_CIRCLES),
+            self.region_settings.margin_buffer,
+            s.keep_out_spread,
+            self.planner.settings.max_region_violation,
+        )
+
     def _perceived(self, sensed: Scan) -> Scan:
         """The scan the region processor reads: with dropped returns filled where the gap they
         leave is narrower than the truck with its margins (``fill_dropouts``)."""
@@ -392,7 +420,7 @@ class Simulation:
         g = self.scenario.goal
         return with_target(region, (g.x, g.y), g.tolerance, self.region_settings.max_sequences)
 
-    def _plan(self, state: PlantState, region: SafeRegion) -> Plan:
+    def _plan(self, state: PlantState, region: SafeRegion, keep_out: KeepOut | None) -> Plan:
         previous = self.planner.previous
         if previous is None:
             U0 = self.scenario.start.speed if self.mode == "constant" else state.u
@@ -412,7 +440,7 @@ class Simulation:
         safe = union_test(region.sub_regions) if sequences else _nowhere
         return self.planner.plan(
             initial, sequences, self.goal, safe_region=safe, labels=labels, closed=closed,
-            room=braking_room(region),
+            room=braking_room(region), keep_out=keep_out,
         )  # fmt: skip
 
     def _execute(self, plan: Plan, on_step: Callable[[PlantState], None] | None) -> None:

@@ -7,6 +7,7 @@ import pytest
 from shapely.geometry import Point, Polygon
 
 from agv_core.regions import SafeRegion, process
+from agv_core.regions.processor import safe_area
 from agv_core.sensing import LidarParams, Scan, box, circle, scan
 from tests.regions.fields import arc_wall, local_angle, to_world
 from tests.regions.truck import SETTINGS
@@ -183,3 +184,15 @@ def test_full_circle_lidar_sees_behind() -> None:
     behind = _ahead(POSE, 50.0, 180.0)
     assert any(Polygon(s.vertices).contains(behind) for s in region.sub_regions)
     assert region.sequences[0].indices == (region.first,)
+
+
+def test_the_safe_area_is_the_union_of_the_sub_regions_in_world_coordinates() -> None:
+    """``safe_area`` is what ``process`` partitions: a box 30 m ahead leaves it margin short of
+    the box's face, and every sub-region lies in it."""
+    local = [box((32.0, 0.0), 4.0, 4.0)]
+    region, obstacles = _region(local, speed=20.0)
+    area = safe_area(scan(POSE, obstacles), SETTINGS)
+    assert not area.intersects(obstacles[0].buffer(SETTINGS.margin - 0.05))
+    assert area.contains(_ahead(POSE, 10.0))
+    for sub in region.sub_regions:
+        assert area.buffer(1e-6).contains(Polygon(sub.vertices))

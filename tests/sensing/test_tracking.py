@@ -223,7 +223,7 @@ def test_tracks_are_the_same_for_the_same_scans():
     assert [(t.id, t.velocity) for t in a] == [(t.id, t.velocity) for t in b]
 
 
-@pytest.mark.parametrize("name", ["gap", "gain", "window", "min_speed"])
+@pytest.mark.parametrize("name", ["gap", "gain", "window", "min_speed", "keep_out_spread"])
 def test_bad_tracking_settings_are_refused(name):
     with pytest.raises(ValueError, match=name):
         TrackingSettings(**{name: -1.0})

@@ -8,6 +8,7 @@ import pytest
 from agv_core.sensing import box
 from agv_core.sim import scenario as sc
 from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.fields import FieldSpec, make_field
 from agv_core.sim.world import World, footprint
 from agv_core.vehicle.params import VehicleParams
 
@@ -155,3 +156,20 @@ def test_at_constant_speed_without_tracking_the_truck_runs_into_the_crossing_box
     summary, sim, _ = crossing_runs["constant", False]
     assert summary["outcome"] == "collision"
     assert 7.0 < sim.t < 9.0
+
+
+def test_a_plan_that_keeps_out_of_an_oncoming_obstacle_at_its_own_times_is_driven():
+    """Field 6 of the moving preset at 20 m/s: from 0.5 s on the sweep of an oncoming circle
+    (5.6 m/s) leaves every plan outside its sub-regions, and braking straight met it at 2.5 s.
+    A converged plan that keeps out of where it is at each of the plan's times
+    (planning/keep_out.py) is driven instead, and the truck reaches the goal."""
+    spec = FieldSpec(
+        density=4.0, moving_share=0.5, moving_speed_min=2.0, moving_speed_max=8.0, index=6,
+        start_speed=20.0,
+    )  # fmt: skip
+    sim = Simulation(make_field(spec), "variable")
+    reasons = []
+    summary = sim.run(lambda frame: reasons.append(frame.plan.reason))
+    assert summary["outcome"] == "reached"
+    assert summary["min_clearance_m"] > 0.0
+    assert any("clear of the moving obstacles" in r for r in reasons)
