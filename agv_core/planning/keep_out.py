@@ -54,35 +54,26 @@ class KeepOut:
     spread: float
     tolerance: float = 0.0
 
-    def gaps(self, trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
-        """Times every ``CHECK_STEP`` over the plan, and at each the least distance [m] by which
-        the body circles keep out of the moving obstacles' predicted positions, beyond
-        ``clearance`` and the widening (negative: they enter)."""
+    def gap(self, trajectory: Trajectory) -> float:
+        """The least distance [m], every ``CHECK_STEP`` over the plan, by which the body circles
+        keep out of the moving obstacles' predicted positions, beyond ``clearance`` and the
+        widening (negative: they enter)."""
         t = np.linspace(0.0, trajectory.T_p, int(np.ceil(trajectory.T_p / CHECK_STEP)) + 1)
         x, y, psi = (trajectory.at(t, name) for name in ("x", "y", "psi"))
         body = centres(x, y, psi, self.circles.offsets)  # (n_circles, n_t, 2)
-        least = np.full(len(t), np.inf)
+        least = np.inf
         for obstacle in self.moving:
             moved = obstacle.points[None, :, :] + t[:, None, None] * np.asarray(obstacle.velocity)
             apart = body[:, :, None, :] - moved[None, :, :, :]
             distance = np.sqrt(np.min(np.sum(apart**2, axis=-1), axis=(0, 2)))
             needed = self.circles.radius + self.clearance + obstacle.widening + self.spread * t
-            least = np.minimum(least, distance - needed)
-        return t, least
-
-    def gap(self, trajectory: Trajectory) -> float:
-        """The least of ``gaps`` over the plan."""
-        return float(np.min(self.gaps(trajectory)[1]))
-
-    def outside(self, trajectory: Trajectory) -> np.ndarray:
-        """Whether the front axle point lies outside the safe area seen (beyond ``tolerance``),
-        at each of the trajectory's samples."""
-        area = self.safe_area.buffer(self.tolerance) if self.tolerance > 0.0 else self.safe_area
-        return ~shapely.contains_xy(area, trajectory.x, trajectory.y)
+            least = min(least, float(np.min(distance - needed)))
+        return least
 
     def inside(self, trajectory: Trajectory) -> bool:
         """Whether the front axle point stays in the safe area seen, within ``tolerance``."""
-        return not bool(np.any(self.outside(trajectory)))
+        area = self.safe_area.buffer(self.tolerance) if self.tolerance > 0.0 else self.safe_area
+        return bool(np.all(shapely.contains_xy(area, trajectory.x, trajectory.y)))
 
     def clear(self, trajectory: Trajectory) -> bool:
         """Whether the plan keeps out of both (module docstring)."""

@@ -35,6 +35,7 @@ __all__ = [
     "pieces",
     "predicted_scan",
     "swept",
+    "widening",
 ]
 
 
@@ -508,14 +509,19 @@ def _sweep_for(
     return swept(points, v, t0, t1, s.thickness)
 
 
+def widening(track: Track, t: float, settings: TrackingSettings) -> float:
+    """How much the track's predicted place at time ``t`` is widened [m]: ``thickness``, and
+    for one unseen since ``track.t``, ``spread`` times that time (its velocity estimate's error
+    grows into a position error)."""
+    return settings.thickness + settings.spread * max(t - track.t, 0.0)
+
+
 def _sweep_now(
     track: Track, t: float, sensor: Point, speed: float, top: float, settings: TrackingSettings
 ) -> Polygon | None:
-    """``_sweep_for`` of the track predicted to time ``t`` (``Track.at``); one unseen since
-    ``track.t`` is widened by ``spread`` times that time on top of ``thickness`` (its
-    velocity estimate's error grows into a position error)."""
-    age = max(t - track.t, 0.0)
-    grown = replace(settings, thickness=settings.thickness + settings.spread * age)
+    """``_sweep_for`` of the track predicted to time ``t`` (``Track.at``), widened by
+    ``widening``."""
+    grown = replace(settings, thickness=widening(track, t, settings))
     return _sweep_for(track.at(t), sensor, speed, top, grown)
 
 

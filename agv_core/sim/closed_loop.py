@@ -44,7 +44,13 @@ from agv_core.regions.settings import RegionSettings
 from agv_core.regions.types import RegionSequence, SafeRegion, SubRegion
 from agv_core.sensing.dropout import fill_dropouts
 from agv_core.sensing.lidar import ObstacleSet, Scan, scan
-from agv_core.sensing.tracking import Track, Tracker, TrackingSettings, predicted_scan
+from agv_core.sensing.tracking import (
+    Track,
+    Tracker,
+    TrackingSettings,
+    predicted_scan,
+    widening,
+)
 from agv_core.sim.scenario import Scenario
 from agv_core.sim.trace import STEP_COLUMNS, ReplanRecord, Trace, summary
 from agv_core.sim.truck import vehicle_region_settings
@@ -55,7 +61,6 @@ Outcome = Literal["running", "reached", "collision", "lift_off", "timeout", "stu
 STOPPED_SPEED = 0.3
 SLOWER_SPEEDS = (0.75, 0.5, 0.3)
 POCKET_DEPTH_TOL = 5.0  # [m]: closed sub-regions this close to the deepest count as as deep
-BODY_CIRCLES = 3  # circles over the body for the keep-out of moving obstacles
 
 
 _CACHES: dict[VehicleParams, SolverCache] = {}
@@ -366,21 +371,19 @@ class Simulation:
     def _keep_out(self, perceived: Scan, t: float) -> KeepOut:
         """The moving tracks predicted from ``t`` on, and the safe area of the scan before the
         sweeps (``keep_out.KeepOut``): a plan that leaves the swept region may still keep out
-        of both at each of its times. The widening is the sweeps' (``thickness`` and
-        ``spread`` times the time unseen), and grows by ``keep_out_spread`` per second
-        ahead."""
+        of both at each of its times. The widening is the sweeps' (``tracking.widening``),
+        and grows by ``keep_out_spread`` per second ahead; the body is covered as by the
+        body footprint (``body_circles`` circles)."""
         s = self.tracker.settings
         moving = tuple(
-            MovingObstacle(
-                track.at(t).points, track.velocity, s.thickness + s.spread * max(t - track.t, 0.0)
-            )
+            MovingObstacle(track.at(t).points, track.velocity, widening(track, t, s))
             for track in self.tracker.tracks
             if track.moving(s)
         )
         return KeepOut(
             moving,
             safe_area(perceived, self.region_settings),
-            body_circles(self.vehicle, BODY_CIRCLES),
+            body_circles(self.vehicle, self.planner.settings.body_circles),
             self.region_settings.margin_buffer,
             s.keep_out_spread,
             self.planner.settings.max_region_violation,
