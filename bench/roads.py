@@ -18,7 +18,9 @@ default work budget, so the same arguments give the same table on any machine. T
   the truck from the south at 7 m/s, turning into the east / west road;
 - ``highway``: 3 lanes, 10.5 m, empty, 28 m/s;
 - ``staggered``: 2 lanes, 7 m, a car parked at the right kerb 40 m ahead and one at the left
-  kerb 25 m beyond it, 10 m/s.
+  kerb 25 m beyond it, 10 m/s;
+- ``urban_grid_slow``, ``right_turn_slow``, ``left_turn_slow``: the same roads, the truck
+  starting at 4 m/s (``SLOW``).
 
     .venv/bin/python bench/roads.py [--roads ...] [--modes variable constant] [--workers 1]
         [--out DIR] [--json out.json]
@@ -194,15 +196,16 @@ def curve2():
     return scenario, problem(state_at(line, 10.0, -1.75), 15.0, end)
 
 
-def urban_grid():
+def urban_grid(name: str = "UrbanGrid", speed: float = 10.5):
     """Road centre radius 9.5 m at both corners (kerb 6 m, road 7 m)."""
-    scenario = new("UrbanGrid")
+    scenario = new(name)
     r = 6.0 + LANE
     line = centreline(0.0, 0.0, 0.0, [("S", 40.0, 0.0), ("A", r, math.pi / 2), ("S", 40.0, 0.0),
                                       ("A", r, -math.pi / 2), ("S", 50.0, 0.0)])  # fmt: skip
     scenario.add_objects(lanes(line, [-LANE, 0.0], 1))
     total = 40.0 + 40.0 + 50.0 + math.pi * r
-    return scenario, problem(state_at(line, 10.0, -1.75), 10.5, state_at(line, total - 15.0, -1.75))
+    end = state_at(line, total - 15.0, -1.75)
+    return scenario, problem(state_at(line, 10.0, -1.75), speed, end)
 
 
 ARM = 50.0  # [m] each road of the intersection reaches this far from its centre
@@ -228,18 +231,33 @@ def _intersection(name: str) -> CRScenario:
     return scenario
 
 
-def _turn(name: str, goal: tuple[float, float, float]):
+def _turn(name: str, goal: tuple[float, float, float], speed: float = 7.0):
     scenario = _intersection(name)
     start = (0.5 * LANE, -30.0, math.pi / 2)
-    return scenario, problem(start, 7.0, goal)
+    return scenario, problem(start, speed, goal)
 
 
-def right_turn():
-    return _turn("RightTurn", (30.0, -0.5 * LANE, 0.0))
+def right_turn(name: str = "RightTurn", speed: float = 7.0):
+    return _turn(name, (30.0, -0.5 * LANE, 0.0), speed)
 
 
-def left_turn():
-    return _turn("LeftTurn", (-30.0, 0.5 * LANE, math.pi))
+def left_turn(name: str = "LeftTurn", speed: float = 7.0):
+    return _turn(name, (-30.0, 0.5 * LANE, math.pi), speed)
+
+
+SLOW = 4.0  # [m/s] the start speed of the turns at low speed
+
+
+def urban_grid_slow():
+    return urban_grid("UrbanGridSlow", SLOW)
+
+
+def right_turn_slow():
+    return right_turn("RightTurnSlow", SLOW)
+
+
+def left_turn_slow():
+    return left_turn("LeftTurnSlow", SLOW)
 
 
 def staggered():
@@ -262,6 +280,9 @@ ROADS: dict[str, Callable[[], tuple[CRScenario, PlanningProblem]]] = {
         left_turn,
         highway,
         staggered,
+        urban_grid_slow,
+        right_turn_slow,
+        left_turn_slow,
     )
 }
 
