@@ -59,6 +59,7 @@ from agv_core.vehicle.params import VehicleParams
 
 Outcome = Literal["running", "reached", "collision", "lift_off", "timeout", "stuck"]
 STOPPED_SPEED = 0.3
+STUCK_TIME = 2.0  # [s]: stood this long with the planner falling back, the run is stuck
 SLOWER_SPEEDS = (0.75, 0.5, 0.3)
 POCKET_DEPTH_TOL = 5.0  # [m]: closed sub-regions this close to the deepest count as as deep
 
@@ -248,6 +249,7 @@ class Simulation:
         self.frame: Frame | None = None
         self._obstacles = ObstacleSet.from_polygons(self.world.obstacles)
         self._last_inputs = PlantInputs()
+        self._stalled = 0.0  # how long the truck has stood while the planner fell back [s]
         self.tracker.reset()
 
     def set_world(self, world: World) -> None:
@@ -311,8 +313,9 @@ class Simulation:
         waiting = self.track_motion and any(
             track.moving(self.tracker.settings) for track in self.tracker.tracks
         )
-        stopped = self.plant.state.u < STOPPED_SPEED and plan.is_fallback
-        if self.outcome == "running" and stopped and not waiting:
+        stopped = self.plant.state.u < STOPPED_SPEED and plan.is_fallback and not waiting
+        self._stalled = self._stalled + self.planner.settings.t_exec if stopped else 0.0
+        if self.outcome == "running" and self._stalled >= STUCK_TIME - 1e-9:
             self.outcome = "stuck"
         self.frame = Frame(
             self.t,

@@ -8,7 +8,13 @@ import pytest
 
 from agv_core.regions import process
 from agv_core.sensing import ObstacleSet, scan
-from agv_core.sim.closed_loop import Simulation, with_pocket, with_slower
+from agv_core.sim.closed_loop import (
+    STOPPED_SPEED,
+    STUCK_TIME,
+    Simulation,
+    with_pocket,
+    with_slower,
+)
 from agv_core.sim.scenario import load
 from agv_core.sim.truck import vehicle_region_settings
 from agv_core.vehicle.envelope import a_x_min
@@ -52,6 +58,11 @@ def test_the_dead_end_ends_in_an_outcome_without_hitting_the_wall():
     assert summary["outcome"] == "stuck"
     assert summary["min_clearance_m"] > 1.0
     assert sim.trace.column("U")[-1] < 0.5
+    # stuck only once it has stood, the planner falling back, for STUCK_TIME
+    standing = round(STUCK_TIME / sim.planner.settings.t_exec)
+    assert all(r.is_fallback for r in sim.trace.replans[-standing:])
+    ends = [r.t + sim.planner.settings.t_exec for r in sim.trace.replans[-standing:]]
+    assert np.all(np.interp(ends, sim.trace.column("t"), sim.trace.column("U")) < STOPPED_SPEED)
 
 
 def _field(start_x: float, start_y: float) -> str:

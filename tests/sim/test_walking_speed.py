@@ -3,10 +3,11 @@
 pocket the inner wall leaves in view, and the braking fallback stops the truck; the kinematic
 blend plans the slow turn and drives round (docs/planner.md, "Walking speed")."""
 
+import numpy as np
 import pytest
 
 from agv_core.planning import PlannerSettings
-from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.closed_loop import STOPPED_SPEED, Simulation
 from agv_core.sim.corridors import CorridorSpec, make_corridor
 from agv_core.vehicle.params import VehicleParams
 from agv_core.vehicle.planning_model import LowSpeedBlend
@@ -31,3 +32,23 @@ def test_a_tight_corner_from_walking_speed_is_driven_round_with_the_blend(model,
         assert s["min_rear_fz_n"] > VehicleParams().F_z_threshold
         # It came round the corner slowly: below U_high, where the paper's model takes over.
         assert s["min_speed_mps"] < LowSpeedBlend().U_high
+
+
+def test_a_truck_stopped_once_on_a_fallback_goes_on_when_a_plan_succeeds_again():
+    """A 7 m corner of 10 m radius from 2 m/s, 1.75 m off the outer wall: a braking fallback
+    stops the truck in the bend, and the next plans drive it round; the run is stuck only
+    once the truck has stood, the planner falling back, for STUCK_TIME (docs/benchmark.md,
+    "Corridors at walking speed")."""
+    spec = CorridorSpec(kind="corner", free_width=7.0, radius=10.0, start_speed=2.0,
+                        start_gap=1.75)  # fmt: skip
+    sim = Simulation(make_corridor(spec), "variable")
+    s = sim.run()
+    assert s["outcome"] == "reached"
+    assert s["min_clearance_m"] > 0.0
+    t, U = sim.trace.column("t"), sim.trace.column("U")
+    ends = [r.t + sim.planner.settings.t_exec for r in sim.trace.replans]
+    stood = [
+        r.is_fallback and float(np.interp(end, t, U)) < STOPPED_SPEED
+        for r, end in zip(sim.trace.replans, ends, strict=True)
+    ]
+    assert any(stood)
