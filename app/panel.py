@@ -90,6 +90,7 @@ class PanelActions:
     download: Callable[[viser.ClientHandle], None]  # the field, to that tab
     download_run: Callable[[viser.ClientHandle, Notify], None]  # the run, to that tab
     keep_baseline: Callable[[Notify], None]
+    clear_baseline: Callable[[Notify], None]
     camera: Callable[[viser.ClientHandle, str], None]  # one of CAMERA_MODES, for that tab
     rays: Callable[[str], None]  # one of RAY_CHOICES
     edit_mode: Callable[[str], None]  # one of EDIT_MODES
@@ -169,6 +170,11 @@ class Panel:
                 "plot, and the readout compares the times to goal",
             )
             keep.on_click(self._on(lambda n, _e: actions.keep_baseline(n)))
+            clear = gui.add_button(
+                "Clear baseline",
+                hint="Forget the kept baseline: later runs are drawn alone",
+            )
+            clear.on_click(self._on(lambda n, _e: actions.clear_baseline(n)))
             run = gui.add_button(
                 "Download run (.zip)",
                 hint="This run's trace.csv, summary.json and figures.png, as agv simulate writes",
@@ -531,7 +537,7 @@ class Panel:
         at_start = view.t == 0.0 and view.cycle == 0 and not view.playing
         if self.hint.visible != at_start:
             self.hint.visible = at_start
-        key = (round(view.t * PLOT_HZ), view.cycle)
+        key = (round(view.t * PLOT_HZ), view.cycle, view.baseline)
         if key == self._plotted or not view.history:
             return
         self._plotted = key

@@ -243,6 +243,12 @@ class Runner:
             )
             return self.baseline
 
+    def clear_baseline(self) -> bool:
+        """Forget the kept baseline (later runs are drawn alone); False if none was kept."""
+        with self._lock:
+            kept, self.baseline = self.baseline is not None, None
+            return kept
+
     @property
     def settings(self) -> PlannerSettings:
         """The planner's settings as the runner thread last set them (its current run's)."""

@@ -115,6 +115,7 @@ class PlannerApp:
                 download=self.download,
                 download_run=self.download_run,
                 keep_baseline=self.keep_baseline,
+                clear_baseline=self.clear_baseline,
                 camera=self.set_camera,
                 rays=self.scene.set_rays,
                 edit_mode=self.scene.set_edit,
@@ -311,6 +312,12 @@ class PlannerApp:
     def keep_baseline(self, notify: Notify) -> None:
         b = self.runner.keep_baseline()
         notify("Baseline kept", f"{b.scenario}, {b.mode}: {b.outcome}", "green")
+
+    def clear_baseline(self, notify: Notify) -> None:
+        if self.runner.clear_baseline():
+            notify("Baseline cleared", "later runs are drawn alone", "green")
+        else:
+            notify("Clear baseline", "no baseline is kept", "yellow")
 
     def download_run(self, client: viser.ClientHandle, notify: Notify) -> None:
         """The run so far as agv simulate writes it (trace.csv, summary.json, figures.png)."""

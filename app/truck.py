@@ -79,6 +79,11 @@ class Truck:
             self.frames[w.name] = frame
         self._t: float | None = None
 
+    @property
+    def shown_t(self) -> float | None:
+        """The time of the state drawn last (None before the first)."""
+        return self._t
+
     def show(self, state: PlantState, pose: tuple[float, ...], t: float) -> None:
         """Put the truck at ``pose`` (X, Y, z, roll, pitch, yaw); steer and spin its wheels."""
         X, Y, z, roll, pitch, yaw = pose

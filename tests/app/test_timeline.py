@@ -142,6 +142,16 @@ def test_a_baseline_is_kept_across_runs_and_drawn_with_them(app):
     assert inside.any() and np.isfinite(ghost_u[inside]).all()
     assert np.isnan(ghost_u[~inside]).all()
     assert "**baseline** (paper_s1, variable): running" in app.panel.readout.content
+    notes = []
+    app.clear_baseline(lambda *note: notes.append(note))
+    app.draw()
+    assert app.runner.view().baseline is None and notes[-1][0] == "Baseline cleared"
+    ghost = app.scene.ghost.points
+    assert np.allclose(ghost[:, 0], ghost[:, 1])  # no ghost: a segment of no length
+    assert np.isnan(app.panel.plot_speed.data[2]).all()
+    assert "**baseline**" not in app.panel.readout.content
+    app.clear_baseline(lambda *note: notes.append(note))
+    assert notes[-1][0] == "Clear baseline"  # none kept: said so, nothing changes
 
 
 def test_the_readout_compares_the_times_to_goal(app):

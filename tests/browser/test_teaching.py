@@ -670,7 +670,8 @@ def _rotate(q, v) -> np.ndarray:
 
 
 def wheels_as_shown(app, page) -> list:
-    """The front-left and rear-left wheels' turns once the page shows what the server sent."""
+    """The front-left and rear-left wheels' turns once the page shows what the server sent for
+    the present the runner shows."""
 
     def sent() -> list:  # read each time: the draw thread may draw once more after a pause
         return [np.roll(app.scene.truck.frames[w].wxyz, -1) for w in ("wheel_fl", "wheel_rl")]
@@ -678,9 +679,10 @@ def wheels_as_shown(app, page) -> list:
     shown: list = []
 
     def same() -> bool:
+        drawn = app.scene.truck.shown_t == app.runner.view().t
         expected = sent()
         shown[:] = page.evaluate(WHEELS)
-        return np.allclose(shown, expected, atol=1e-5) and np.allclose(sent(), expected)
+        return drawn and np.allclose(shown, expected, atol=1e-5) and np.allclose(sent(), expected)
 
     wait_for(same, 60, "the wheels drawn")
     return list(shown)
@@ -720,6 +722,8 @@ def test_wheels_steer_and_spin_and_a_baseline_is_compared_in_the_plot_and_readou
 ):
     app, page = session
     upload(app, page, tmp_path, "short", SHORT)
+    page.get_by_role("button", name="Clear baseline").click()  # an earlier test's, kept
+    wait_for(lambda: app.runner.view().baseline is None, 60, "no baseline")
     # Playing, the truck steers left towards the goal and its wheels spin.
     play_until(app, lambda: abs(app.runner.view().state.delta) > np.radians(0.8), "a steer")
     front, rear = wheels_as_shown(app, page)
