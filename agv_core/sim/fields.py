@@ -55,6 +55,9 @@ class FieldSpecError(ValueError):
         self.name, self.problem = name, problem
         super().__init__(f"FieldSpec.{name}: {problem}")
 
+    def __reduce__(self):  # picklable, so that it crosses from a worker process intact
+        return type(self), (self.name, self.problem)
+
 
 @dataclass(frozen=True)
 class FieldSpec:

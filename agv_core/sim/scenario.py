@@ -61,6 +61,9 @@ class ScenarioError(ValueError):
         self.source, self.where, self.problem = source, where, problem
         super().__init__(f"{source}: {where}: {problem}" if where else f"{source}: {problem}")
 
+    def __reduce__(self):  # picklable, so that it crosses from a worker process intact
+        return type(self), (self.source, self.where, self.problem)
+
 
 @dataclass(frozen=True)
 class Start:

@@ -1,6 +1,7 @@
 """Scenario files: a good one round-trips, every kind of bad one is refused naming the field."""
 
 import math
+from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
@@ -177,3 +178,12 @@ def test_dumps_writes_each_obstacle_on_one_line_and_loads_back():
         line.endswith(("]", "}")) for line in lines if line.startswith(("polygon", "circle"))
     )
     assert sc.parse(text) == field
+
+
+def test_a_bad_file_loaded_in_a_worker_process_is_refused_in_the_parent_as_there(tmp_path):
+    path = tmp_path / "fast.toml"
+    path.write_text(GOOD.replace("speed = 20.0", "speed = 33.0"))
+    with ProcessPoolExecutor(1) as pool, pytest.raises(sc.ScenarioError) as info:
+        pool.submit(sc.load, path).result(timeout=120)
+    assert (info.value.source, info.value.where) == (str(path), "start.speed")
+    assert "got 33.0" in info.value.problem and str(info.value).startswith(f"{path}: start.speed")

@@ -1,6 +1,7 @@
 """The random field generator: every field loads, is reproducible and respects its zones."""
 
 import math
+import pickle
 from dataclasses import replace
 
 import pytest
@@ -122,6 +123,8 @@ def test_bad_parameters_are_refused_naming_the_field(changes, name):
     with pytest.raises(FieldSpecError) as info:
         FieldSpec(**changes)
     assert info.value.name == name
+    again = pickle.loads(pickle.dumps(info.value))  # as a worker process sends it back
+    assert (type(again), again.name, str(again)) == (FieldSpecError, name, str(info.value))
 
 
 def test_a_noisy_field_sees_the_same_noise_at_every_speed_and_its_own_per_field(tmp_path):
