@@ -23,9 +23,11 @@ default work budget, so the same arguments give the same table on any machine. T
   starting at 4 m/s (``SLOW``).
 
     .venv/bin/python bench/roads.py [--roads ...] [--modes variable constant] [--workers 1]
-        [--out DIR] [--json out.json]
+        [--speeds V ...] [--out DIR] [--json out.json]
 
-prints one JSON line per run and the Markdown table of docs/benchmark.md, "Roads".
+prints one JSON line per run and the Markdown table of docs/benchmark.md, "Roads". With
+``--speeds`` each road runs from each of these start speeds instead of its own (the converted
+file's ``[start] speed`` replaced; U_threshold follows it), named ``road@speed``.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import math
 import os
 import tempfile
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -57,6 +60,7 @@ from commonroad.scenario.state import CustomState, InitialState
 from pool import run_cases
 
 from agv_core.sim.closed_loop import Simulation
+from agv_core.sim.limits import LIMITS
 from agv_core.sim.scenario import load
 from app.importers.commonroad import convert_file
 
@@ -305,14 +309,23 @@ def convert(name: str, folder: Path) -> Path:
     return out
 
 
-def run(name: str, mode: str, folder: str | None = None) -> dict[str, object]:
-    """One closed-loop run of the converted road; its outcome and a few summary numbers."""
+def run(
+    name: str, mode: str, folder: str | None = None, speed: float | None = None
+) -> dict[str, object]:
+    """One closed-loop run of the converted road (from ``speed`` instead of its own start
+    speed, if given); its outcome and a few summary numbers. The files go to ``folder``, in a
+    folder of its own per speed (parallel runs of one road share no file)."""
+    label = name if speed is None else f"{name}@{speed:g}"
     with tempfile.TemporaryDirectory() as tmp:
-        toml = convert(name, Path(folder or tmp))
-        s = Simulation(load(toml), mode).run()
+        where = Path(folder or tmp) / ("" if speed is None else label)
+        where.mkdir(parents=True, exist_ok=True)
+        scenario = load(convert(name, where))
+        if speed is not None:
+            scenario = replace(scenario, start=replace(scenario.start, speed=speed))
+        s = Simulation(scenario, mode).run()
     keys = ("outcome", "time_to_goal_s", "fallbacks", "replans", "min_clearance_m",
             "min_speed_mps")  # fmt: skip
-    return {"road": name, "mode": mode, **{k: s.get(k) for k in keys}}
+    return {"road": label, "mode": mode, **{k: s.get(k) for k in keys}}
 
 
 def _num(value: object, fmt: str) -> str:
@@ -338,12 +351,23 @@ def main() -> None:
     parser.add_argument("--roads", nargs="+", default=list(ROADS), choices=list(ROADS))
     parser.add_argument("--modes", nargs="+", default=["variable", "constant"])
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--speeds",
+        nargs="+",
+        type=float,
+        help="start speeds [m/s] to run each road from instead of its own",
+    )
     parser.add_argument("--out", type=Path, help="keep the XML and .toml files here")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
+    for v in args.speeds or ():
+        if not 0.0 < v <= LIMITS.speed:
+            parser.error(f"--speeds: {v:g} m/s is not within (0, {LIMITS.speed:g}] m/s")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-    cases = [(road, mode, args.out and str(args.out)) for road in args.roads for mode in args.modes]
+    folder = args.out and str(args.out)
+    speeds = args.speeds or [None]
+    cases = [(r, m, folder, v) for r in args.roads for v in speeds for m in args.modes]
     run_cases(run, cases, args.workers, table, args.json)
 
 
