@@ -92,6 +92,7 @@ class PlannerApp:
         self.cameras = Cameras()
         self._event_run, self._announced = 0, -1  # the run and its last event paused for
         self.updates = 0
+        self._drawing = threading.Lock()  # one draw at a time: the display thread's or a caller's
         # The editor and the panel each call the other: the panel is made just below.
         self.editor = FieldEditor(
             self.runner,
@@ -172,6 +173,12 @@ class PlannerApp:
             self._stop.wait(max(0.0, period - (time.perf_counter() - start)))
 
     def draw(self) -> None:
+        """Draw the runner's present view; the scene's state is the display thread's, so a
+        draw from elsewhere waits for the one under way."""
+        with self._drawing:
+            self._draw()
+
+    def _draw(self) -> None:
         view = self.runner.view()
         self.scene.show_field(view.scenario)
         self.scene.update(view)
