@@ -152,7 +152,7 @@ class Runner:
         states: list[PlantState] = []
         sim = self.sim
         # What the cycle's candidates are scored with: the planner's aim point and weights now.
-        goal, weights, vehicle = sim.goal, sim.planner.settings.weights, sim.planner.vehicle
+        goal, weights, vehicle = sim.goal, sim.weights, sim.planner.vehicle
         try:
             frame = sim.cycle(on_step=states.append)
         except KeyboardInterrupt:  # Ctrl-C arrived during a solve: the server is stopping

@@ -32,7 +32,7 @@ from agv_core.planning.keep_out import KeepOut
 from agv_core.planning.ocp import OCPShape
 from agv_core.planning.plan import Candidate, Goal, Plan, PlanningState
 from agv_core.planning.room import BrakingRoom
-from agv_core.planning.settings import PlannerSettings
+from agv_core.planning.settings import PlannerSettings, Weights
 from agv_core.planning.solution import CollocatedSolution, exact_commands
 from agv_core.planning.solver_cache import SolverCache
 from agv_core.vehicle.envelope import a_x_min
@@ -138,6 +138,7 @@ class Planner:
         closed: Sequence[bool] | None = None,
         room: BrakingRoom | None = None,
         keep_out: KeepOut | None = None,
+        weights: Weights | None = None,
     ) -> Plan:
         """Solve every sequence, compare, and return the plan to execute (never raises on a solve).
 
@@ -153,9 +154,11 @@ class Planner:
         ``keep_out``: with moving obstacles, a feasible candidate (``Candidate.feasible``) that
         leaves its sub-regions may still be driven if it keeps out of the obstacles at each of
         its times (``keep_out.KeepOut``; the cheapest such one, before any fallback).
+        ``weights`` replace the settings' cost weights for this plan (``approach.weights``).
         """
         start = self.clock()
-        step = self._step(state, goal, self.settings.t_exec if elapsed is None else elapsed)
+        elapsed = self.settings.t_exec if elapsed is None else elapsed
+        step = self._step(state, goal, elapsed, weights)
         if labels is None:
             labels = [tuple(range(len(seq))) for seq in sequences]
         labels = [tuple(label) for label in labels]
@@ -189,7 +192,9 @@ class Planner:
         self.previous = plan
         return plan
 
-    def _step(self, state: PlanningState, goal: Goal, elapsed: float) -> Step:
+    def _step(
+        self, state: PlanningState, goal: Goal, elapsed: float, weights: Weights | None
+    ) -> Step:
         """The step's shared values, with the previous step's solutions aged by ``elapsed``."""
         if self.previous is not None:
             self._memory_age += elapsed
@@ -199,7 +204,8 @@ class Planner:
             age=self._memory_age,
             executed=None if best is None else best.solution,
         )
-        return new_step(self.settings, self.vehicle, state, goal, elapsed, self._stop_decel, warm)
+        settings = self.settings if weights is None else replace(self.settings, weights=weights)
+        return new_step(settings, self.vehicle, state, goal, elapsed, self._stop_decel, warm)
 
     def _execute(self, candidates: tuple[Candidate, ...], chosen: int) -> Plan:
         """The chosen candidate's plan; its successful candidates become the next warm starts."""

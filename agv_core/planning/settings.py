@@ -183,6 +183,11 @@ class PlannerSettings:
     - ``stop_decel_share``: a sequence that ends in a sub-region closed by a seen obstacle must
       end where the truck can brake to rest before that obstacle, braking at this share of
       the smallest |a_x,min| of the envelope (Eq. 9; 3.56 m/s^2 at rest), ramped up at J_max.
+    - ``w_I2_approach``: on the final approach (``planning.approach``: within R_lidar of the
+      target, heading and bearing to it within ``approach_cone_deg`` of phi_g) I2 (Eq. 30) is
+      weighted at least this, and the aim point lies on the target's approach line; 0 (the
+      default, the paper) leaves w_I2 as it is. Converted roads set it: their goals are a
+      lane wide (docs/planner.md, "The final approach").
     """
 
     mode: Mode = "variable"
@@ -220,6 +225,8 @@ class PlannerSettings:
     prune: bool = True
     prune_round: int = 1
     samples: int = 101
+    w_I2_approach: float = 0.0
+    approach_cone_deg: float = 30.0
     weights: Weights = field(default_factory=Weights)
     ipopt: tuple[tuple[str, object], ...] = tuple(default_ipopt_options().items())
     ipopt_warm: tuple[tuple[str, object], ...] = tuple(default_warm_options().items())
@@ -269,7 +276,12 @@ class PlannerSettings:
         for name in ("degree", "coarse_degree"):
             if getattr(self, name) < 2:
                 raise ValueError(f"PlannerSettings.{name} must be >= 2, got {getattr(self, name)}")
-        require_non_negative(self, "coarse_speed")
+        require_non_negative(self, "coarse_speed", "w_I2_approach")
+        if not 0.0 < self.approach_cone_deg <= 90.0:
+            raise ValueError(
+                "PlannerSettings.approach_cone_deg must be in (0, 90], "
+                f"got {self.approach_cone_deg!r}"
+            )
 
     def walking(self, start_speed: float) -> bool:
         """Whether a step from ``start_speed`` gets the walking-speed bounds: a start below

@@ -25,6 +25,7 @@ from typing import Literal
 import numpy as np
 import shapely
 
+from agv_core.planning import approach
 from agv_core.planning.fallback import MAX_CHAINS
 from agv_core.planning.footprint import body_circles
 from agv_core.planning.halfplanes import union_test
@@ -32,7 +33,7 @@ from agv_core.planning.keep_out import KeepOut, MovingObstacle
 from agv_core.planning.plan import Goal, Plan, PlanningState
 from agv_core.planning.planner import Planner
 from agv_core.planning.room import BrakingRoom
-from agv_core.planning.settings import Mode, PlannerSettings
+from agv_core.planning.settings import Mode, PlannerSettings, Weights
 from agv_core.planning.solver_cache import SolverCache
 from agv_core.plant.background import compile_plant_in_background
 from agv_core.plant.driver import Driver, Reference
@@ -275,25 +276,17 @@ class Simulation:
 
     @property
     def goal(self) -> Goal:
-        """The goal the planner aims at: a point one LIDAR range beyond the target.
-
-        The truck is to pass through the target from phi_g (paper section 4), not to stop
-        there: aimed at the target itself, s_T/s_0 (Eq. 26) would make every plan near the end
-        brake to end on it. The point lies beyond the target on the line from the truck through
-        it, so a truck that an obstacle pushed off the approach line still heads through the
-        target rather than parallel to the line; from the line, it is the line's point. Once the
-        truck has passed the target without reaching it, it aims at the target itself, to come
-        back. phi_g stays the approach direction (I2, Eq. 30, and the heading term).
-        """
-        g = self.scenario.goal
+        """The goal the planner aims at now (``planning.approach.aim``): a point one LIDAR
+        range beyond the target, the target itself once the truck has passed it."""
         s = self.plant.state
-        to_goal = np.array([g.x - s.front_x, g.y - s.front_y])
-        along = np.array([math.cos(g.phi_g), math.sin(g.phi_g)])
-        distance = float(np.hypot(*to_goal))
-        if to_goal @ along <= 0.0 or distance < 1e-6:
-            return g
-        ahead = self.planner.settings.R_lidar * to_goal / distance
-        return replace(g, x=g.x + ahead[0], y=g.y + ahead[1])
+        return approach.aim(self.scenario.goal, s.front_x, s.front_y, s.psi, self.planner.settings)
+
+    @property
+    def weights(self) -> Weights:
+        """The cost weights the next plan is solved with (``planning.approach.weights``)."""
+        s = self.plant.state
+        target, settings = self.scenario.goal, self.planner.settings
+        return approach.weights(target, s.front_x, s.front_y, s.psi, settings)
 
     # -- one cycle ---------------------------------------------------------------------------
     def cycle(self, on_step: Callable[[PlantState], None] | None = None) -> Frame:
@@ -446,7 +439,7 @@ class Simulation:
         safe = union_test(region.sub_regions) if sequences else _nowhere
         return self.planner.plan(
             initial, sequences, self.goal, safe_region=safe, labels=labels, closed=closed,
-            room=braking_room(region), keep_out=keep_out,
+            room=braking_room(region), keep_out=keep_out, weights=self.weights,
         )  # fmt: skip
 
     def _execute(self, plan: Plan, on_step: Callable[[PlantState], None] | None) -> None:

@@ -62,6 +62,7 @@ MIN_TOLERANCE = 0.5  # [m] the smallest goal tolerance written
 TIME_GOAL_MIN_AHEAD = 30.0  # [m] a goal given only in time lies at least this far ahead
 ROAD_END_MARGIN = 5.0  # [m] ... and at least this far before the end of the lane
 MIN_MAX_TIME = 60.0  # [s]
+APPROACH_WEIGHT = 0.01  # [planner] w_I2_approach: a goal a lane wide is passed on its line
 MAX_FILE_BYTES = 64 * 1024 * 1024
 
 
@@ -268,7 +269,10 @@ def _convert(
         max_time = max(MIN_MAX_TIME, math.ceil(2.0 * (t_end - t0) * cr.dt))
     max_time = float(min(max_time, LIMITS.max_time))
     name = f"{cr.scenario_id} problem {pid}"[: LIMITS.name_chars]
-    scenario = Scenario(name, start, goal, tuple(labelled.obstacles), max_time=max_time)
+    planner = (("w_I2_approach", APPROACH_WEIGHT),)
+    scenario = Scenario(
+        name, start, goal, tuple(labelled.obstacles), planner=planner, max_time=max_time
+    )
     header = _header(
         path=path,
         cr=cr,
@@ -730,7 +734,9 @@ def _header(**k) -> str:
         + f" Then {len(static)} static obstacles (their shapes at their initial state), "
         f"{dynamic_text} and {len(environment)} environment obstacles; circles stay circles.",
         f"max_time: {k['max_time']:g} s (twice the goal's latest time, at least "
-        f"{MIN_MAX_TIME:g} s). LIDAR and planner: the defaults.",
+        f"{MIN_MAX_TIME:g} s). LIDAR: the defaults. Planner: the defaults but "
+        f"w_I2_approach = {APPROACH_WEIGHT:g}, so that the truck closes on the goal's lane "
+        'before it reaches the goal (docs/planner.md, "The final approach").',
     ]
     if labelled.labels and n_strips < len(labelled.labels):
         sources = []

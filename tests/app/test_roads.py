@@ -1,6 +1,7 @@
-"""A converted road in the closed loop: a three-lane road 10.5 m wide with a car parked in the
-truck's own lane, built with commonroad-io's API, converted by ``agv import commonroad`` and
-driven with variable speed (bench/roads.py, ``straight3_parked_own``)."""
+"""Converted roads in the closed loop: three-lane roads 10.5 m wide, one with a car parked in the
+truck's own lane, one empty, built with commonroad-io's API, converted by ``agv import
+commonroad`` and driven with variable speed (bench/roads.py, ``straight3_parked_own`` and
+``highway`` from 14 m/s)."""
 
 from __future__ import annotations
 
@@ -38,29 +39,30 @@ START_X, GOAL_X = 16.7, 140.0  # the front axle's start and the goal, both on y 
 SPEED = 22.0  # [m/s]
 
 
-def _lane(lanelet_id: int, y0: float) -> Lanelet:
-    xs = np.linspace(0.0, LENGTH, 9)
+def _lane(lanelet_id: int, y0: float, length: float) -> Lanelet:
+    xs = np.linspace(0.0, length, 9)
     line = lambda y: np.column_stack([xs, np.full_like(xs, y)])  # noqa: E731
     return Lanelet(line(y0 + LANE), line(y0 + LANE / 2), line(y0), lanelet_id,
                    lanelet_type={LaneletType.URBAN})  # fmt: skip
 
 
-def _xml(path):
-    scenario = CRScenario(0.1, ScenarioID(map_name="Straight3Own", map_id=1))
-    scenario.add_objects([_lane(k + 1, -1.75 + k * LANE) for k in range(3)])
-    scenario.add_objects(
-        StaticObstacle(
-            scenario.generate_object_id(),
-            ObstacleType.PARKED_VEHICLE,
-            RectObstacleShape(width=2.0, length=4.5),
-            InitialState(time_step=0, position=np.array(CAR), orientation=0.0),
+def _xml(path, car=CAR, length=LENGTH, goal_x=GOAL_X, speed=SPEED):
+    scenario = CRScenario(0.1, ScenarioID(map_name="Straight3", map_id=1))
+    scenario.add_objects([_lane(k + 1, -1.75 + k * LANE, length) for k in range(3)])
+    if car is not None:
+        scenario.add_objects(
+            StaticObstacle(
+                scenario.generate_object_id(),
+                ObstacleType.PARKED_VEHICLE,
+                RectObstacleShape(width=2.0, length=4.5),
+                InitialState(time_step=0, position=np.array(car), orientation=0.0),
+            )
         )
-    )
     initial = InitialState(
-        time_step=0, position=np.array([START_X - 1.4, 0.0]), orientation=0.0, velocity=SPEED,
+        time_step=0, position=np.array([START_X - 1.4, 0.0]), orientation=0.0, velocity=speed,
         acceleration=0.0, yaw_rate=0.0, slip_angle=0.0,
     )  # fmt: skip
-    region = RectOccupancy(rect_center=shapely.Point(GOAL_X, 0.0), width=LANE, length=10.0,
+    region = RectOccupancy(rect_center=shapely.Point(goal_x, 0.0), width=LANE, length=10.0,
                            orientation=0.0)  # fmt: skip
     reach = CustomState(time_step=Interval(50, 300), position=region,
                         orientation=AngleInterval(-0.3, 0.3))  # fmt: skip
@@ -90,3 +92,25 @@ def test_variable_speed_passes_a_car_parked_in_its_lane(tmp_path):
     # no faster than the truck's U_max = 29 m/s over the 123.3 m from start to goal
     assert summary["time_to_goal_s"] >= math.hypot(GOAL_X - START_X, 0.0) / 29.0
     assert box(0.0, -1.75, LENGTH, 8.75).contains(shapely.Point(x[-1], y[-1]))
+
+
+def test_variable_speed_keeps_to_the_goal_lane_on_an_empty_road(tmp_path):
+    """The goal is the right lane's 3.5 x 10 m rectangle 20 m before the road's end (its
+    tolerance 1.75 m). The margin (1.6 m) leaves the truck's own lane 0.15 m right of its
+    centre, the two lanes to its left are free: without the final approach's weight the
+    truck drifts into the next lane and passes the goal 2.0 m off its centre (docs/planner.md,
+    "The final approach")."""
+    out = tmp_path / "highway.toml"
+    xml = _xml(tmp_path / "highway.xml", car=None, length=260.0, goal_x=240.0, speed=14.0)
+    result = agv("import", "commonroad", str(xml), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    scenario = load(out)
+    assert dict(scenario.planner)["w_I2_approach"] > 0.0
+    sim = Simulation(scenario, "variable")
+    summary = sim.run()
+    assert summary["outcome"] == "reached"
+    x, y = (np.array(sim.trace.column(c)) for c in ("x", "y"))
+    assert np.all((y > -1.75) & (y < 8.75))
+    # in the goal's lane, y in [-1.75, 1.75], over the last 40 m before the goal
+    final = (x >= 200.0) & (x <= 240.0)
+    assert final.any() and np.all(np.abs(y[final]) <= LANE / 2)
