@@ -23,11 +23,13 @@ default work budget, so the same arguments give the same table on any machine. T
   starting at 4 m/s (``SLOW``).
 
     .venv/bin/python bench/roads.py [--roads ...] [--modes variable constant] [--workers 1]
-        [--speeds V ...] [--out DIR] [--json out.json]
+        [--speeds V ...] [--planner KEY=VALUE ...] [--out DIR] [--json out.json]
 
 prints one JSON line per run and the Markdown table of docs/benchmark.md, "Roads". With
 ``--speeds`` each road runs from each of these start speeds instead of its own (the converted
-file's ``[start] speed`` replaced; U_threshold follows it), named ``road@speed``.
+file's ``[start] speed`` replaced; U_threshold follows it), named ``road@speed``. Each
+``--planner`` setting is added to the converted file's ``[planner]`` table (as in ``agv bench
+fields --planner``), e.g. ``w_I2_approach=0.03`` or ``approach_cone_deg=60``.
 """
 
 from __future__ import annotations
@@ -59,10 +61,14 @@ from commonroad.scenario.scenario import ScenarioID
 from commonroad.scenario.state import CustomState, InitialState
 from pool import run_cases
 
+from agv_core.planning.plan import Goal
 from agv_core.sim.closed_loop import Simulation
 from agv_core.sim.limits import LIMITS
-from agv_core.sim.scenario import load
+from agv_core.sim.scenario import Scenario, ScenarioError, Start, dumps, load, parse
 from app.importers.commonroad import convert_file
+from app.sweep.command import ArgumentError, parse_overrides
+
+Overrides = tuple[tuple[str, float | bool | str], ...]
 
 LANE = 3.5  # [m]
 BODY_TO_AXLE = 1.4  # [m] the front axle ahead of CommonRoad's reference point (the importer)
@@ -309,17 +315,30 @@ def convert(name: str, folder: Path) -> Path:
     return out
 
 
+def with_settings(scenario: Scenario, planner: Overrides, source: str) -> Scenario:
+    """``scenario`` with these ``[planner]`` settings added, checked as a file's would be."""
+    if not planner:
+        return scenario
+    return parse(dumps(scenario.with_planner(**dict(planner))), source)
+
+
 def run(
-    name: str, mode: str, folder: str | None = None, speed: float | None = None
+    name: str,
+    mode: str,
+    folder: str | None = None,
+    speed: float | None = None,
+    planner: Overrides = (),
 ) -> dict[str, object]:
     """One closed-loop run of the converted road (from ``speed`` instead of its own start
-    speed, if given); its outcome and a few summary numbers. The files go to ``folder``, in a
-    folder of its own per speed (parallel runs of one road share no file)."""
+    speed, if given, with the ``planner`` settings added); its outcome and a few summary
+    numbers. The files go to ``folder``, in a folder of its own per speed (parallel runs of one
+    road share no file)."""
     label = name if speed is None else f"{name}@{speed:g}"
     with tempfile.TemporaryDirectory() as tmp:
         where = Path(folder or tmp) / ("" if speed is None else label)
         where.mkdir(parents=True, exist_ok=True)
-        scenario = load(convert(name, where))
+        toml = convert(name, where)
+        scenario = with_settings(load(toml), planner, str(toml))
         if speed is not None:
             scenario = replace(scenario, start=replace(scenario.start, speed=speed))
         s = Simulation(scenario, mode).run()
@@ -357,17 +376,30 @@ def main() -> None:
         type=float,
         help="start speeds [m/s] to run each road from instead of its own",
     )
+    parser.add_argument(
+        "--planner",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a [planner] setting added to every converted road (docs/scenarios.md); repeatable",
+    )
     parser.add_argument("--out", type=Path, help="keep the XML and .toml files here")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     for v in args.speeds or ():
         if not 0.0 < v <= LIMITS.speed:
             parser.error(f"--speeds: {v:g} m/s is not within (0, {LIMITS.speed:g}] m/s")
+    try:
+        planner = parse_overrides(args.planner)
+        with_settings(Scenario("probe", Start(0.0, 0.0, 90.0, 10.0), Goal(0.0, 100.0)), planner,
+                      "--planner")  # fmt: skip
+    except (ArgumentError, ScenarioError) as exc:
+        parser.error(str(exc))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     folder = args.out and str(args.out)
     speeds = args.speeds or [None]
-    cases = [(r, m, folder, v) for r in args.roads for v in speeds for m in args.modes]
+    cases = [(r, m, folder, v, planner) for r in args.roads for v in speeds for m in args.modes]
     run_cases(run, cases, args.workers, table, args.json)
 
 
