@@ -32,7 +32,7 @@ from agv_core.planning.keep_out import KeepOut
 from agv_core.planning.ocp import OCPShape
 from agv_core.planning.plan import Candidate, Goal, Plan, PlanningState
 from agv_core.planning.room import BrakingRoom
-from agv_core.planning.settings import PlannerSettings, Weights
+from agv_core.planning.settings import PlannerSettings
 from agv_core.planning.solution import CollocatedSolution, exact_commands
 from agv_core.planning.solver_cache import SolverCache
 from agv_core.vehicle.envelope import a_x_min
@@ -138,7 +138,7 @@ class Planner:
         closed: Sequence[bool] | None = None,
         room: BrakingRoom | None = None,
         keep_out: KeepOut | None = None,
-        weights: Weights | None = None,
+        settings: PlannerSettings | None = None,
     ) -> Plan:
         """Solve every sequence, compare, and return the plan to execute (never raises on a solve).
 
@@ -154,11 +154,12 @@ class Planner:
         ``keep_out``: with moving obstacles, a feasible candidate (``Candidate.feasible``) that
         leaves its sub-regions may still be driven if it keeps out of the obstacles at each of
         its times (``keep_out.KeepOut``; the cheapest such one, before any fallback).
-        ``weights`` replace the settings' cost weights for this plan (``approach.weights``).
+        ``settings`` replace the planner's settings for this plan (the step's weights,
+        ``approach.weights``, and a turn's speed and range, ``turn.settings_for``).
         """
         start = self.clock()
         elapsed = self.settings.t_exec if elapsed is None else elapsed
-        step = self._step(state, goal, elapsed, weights)
+        step = self._step(state, goal, elapsed, self.settings if settings is None else settings)
         if labels is None:
             labels = [tuple(range(len(seq))) for seq in sequences]
         labels = [tuple(label) for label in labels]
@@ -193,7 +194,7 @@ class Planner:
         return plan
 
     def _step(
-        self, state: PlanningState, goal: Goal, elapsed: float, weights: Weights | None
+        self, state: PlanningState, goal: Goal, elapsed: float, settings: PlannerSettings
     ) -> Step:
         """The step's shared values, with the previous step's solutions aged by ``elapsed``."""
         if self.previous is not None:
@@ -204,7 +205,6 @@ class Planner:
             age=self._memory_age,
             executed=None if best is None else best.solution,
         )
-        settings = self.settings if weights is None else replace(self.settings, weights=weights)
         return new_step(settings, self.vehicle, state, goal, elapsed, self._stop_decel, warm)
 
     def _execute(self, candidates: tuple[Candidate, ...], chosen: int) -> Plan:

@@ -188,6 +188,10 @@ class PlannerSettings:
       weighted at least this, and the aim point lies on the target's approach line; 0 (the
       default, the paper) leaves w_I2 as it is. Converted roads set it: their goals are a
       lane wide (docs/planner.md, "The final approach").
+    - ``U_turn``: during a sharp turn onto the target's approach line (``planning.turn``: a
+      side road ahead) the plans end no faster than this [m/s] and short of the corner, and the
+      closed loop offers a corridor round it; 0 (the default, the paper) never. Converted roads
+      set it (docs/planner.md, "Turning at an intersection").
     """
 
     mode: Mode = "variable"
@@ -227,6 +231,7 @@ class PlannerSettings:
     samples: int = 101
     w_I2_approach: float = 0.0
     approach_cone_deg: float = 30.0
+    U_turn: float = 0.0
     weights: Weights = field(default_factory=Weights)
     ipopt: tuple[tuple[str, object], ...] = tuple(default_ipopt_options().items())
     ipopt_warm: tuple[tuple[str, object], ...] = tuple(default_warm_options().items())
@@ -276,7 +281,7 @@ class PlannerSettings:
         for name in ("degree", "coarse_degree"):
             if getattr(self, name) < 2:
                 raise ValueError(f"PlannerSettings.{name} must be >= 2, got {getattr(self, name)}")
-        require_non_negative(self, "coarse_speed", "w_I2_approach")
+        require_non_negative(self, "coarse_speed", "w_I2_approach", "U_turn")
         if not 0.0 < self.approach_cone_deg <= 90.0:
             raise ValueError(
                 "PlannerSettings.approach_cone_deg must be in (0, 90], "

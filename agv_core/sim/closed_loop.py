@@ -25,7 +25,7 @@ from typing import Literal
 import numpy as np
 import shapely
 
-from agv_core.planning import approach
+from agv_core.planning import approach, turn
 from agv_core.planning.fallback import MAX_CHAINS
 from agv_core.planning.footprint import body_circles
 from agv_core.planning.halfplanes import union_test
@@ -39,6 +39,7 @@ from agv_core.plant.background import compile_plant_in_background
 from agv_core.plant.driver import Driver, Reference
 from agv_core.plant.params import PlantParams
 from agv_core.plant.plant import Plant, PlantInputs, PlantState
+from agv_core.regions.turn_corridor import corridor
 from agv_core.regions.processor import process, safe_area
 from agv_core.regions.sequences import direction_score, shortest_paths
 from agv_core.regions.settings import RegionSettings
@@ -162,6 +163,24 @@ def with_target(
     return replace(region, sequences=sequences[:cap])
 
 
+def with_corridor(
+    region: SafeRegion, subs: tuple[SubRegion, ...], target: tuple[float, float], cap: int
+) -> SafeRegion:
+    """``region`` with the corridor ``subs`` towards ``target`` (``regions.turn_corridor``, indexed
+    after the region's own sub-regions) added, and its sequence ranked first (at most ``cap``
+    sequences in all)."""
+    if not subs:
+        return region
+    sensor = np.array(region.sensor[:2])
+    score = direction_score(subs[-1].centroid - sensor, _unit(target, region))
+    sequence = RegionSequence(tuple(sub.index for sub in subs), score)
+    return replace(
+        region,
+        sub_regions=(*region.sub_regions, *subs),
+        sequences=(sequence, *region.sequences)[:cap],
+    )
+
+
 def braking_room(region: SafeRegion, cap: int = MAX_CHAINS) -> BrakingRoom:
     """Where a braking fallback may go: all of the region's sub-regions and, as chains to
     follow, the sequences, then the fewest-phase paths to the sub-regions that reach farthest
@@ -279,14 +298,23 @@ class Simulation:
         """The goal the planner aims at now (``planning.approach.aim``): a point one LIDAR
         range beyond the target, the target itself once the truck has passed it."""
         s = self.plant.state
-        return approach.aim(self.scenario.goal, s.front_x, s.front_y, s.psi, self.planner.settings)
+        return approach.aim(self.scenario.goal, s.front_x, s.front_y, s.psi, self.step_settings)
+
+    @property
+    def step_settings(self) -> PlannerSettings:
+        """The settings the next plan is solved with: the weights of the final approach
+        (``planning.approach.weights``), a sharp turn's speed and range
+        (``planning.turn.settings_for``)."""
+        s = self.plant.state
+        target = self.scenario.goal
+        settings = turn.settings_for(target, s.front_x, s.front_y, s.psi, self.planner.settings)
+        weights = approach.weights(target, s.front_x, s.front_y, s.psi, settings)
+        return replace(settings, weights=weights)
 
     @property
     def weights(self) -> Weights:
         """The cost weights the next plan is solved with (``planning.approach.weights``)."""
-        s = self.plant.state
-        target, settings = self.scenario.goal, self.planner.settings
-        return approach.weights(target, s.front_x, s.front_y, s.psi, settings)
+        return self.step_settings.weights
 
     # -- one cycle ---------------------------------------------------------------------------
     def cycle(self, on_step: Callable[[PlantState], None] | None = None) -> Frame:
@@ -402,7 +430,9 @@ class Simulation:
         them works); and, first, the sequence into the closed sub-region that reaches farthest
         towards the goal, if it reaches farther than all their openings (``with_pocket``);
         and, before all, the sequence into the sub-region at the target, once one lies within
-        the goal's tolerance of it and no sequence passes through it (``with_target``).
+        the goal's tolerance of it and no sequence passes through it (``with_target``). During
+        a sharp turn (``planning.turn``) the corridor round the corner comes first of all
+        (``with_corridor``).
         """
         goal = (self.goal.x, self.goal.y)
         previous = self.planner.previous
@@ -417,7 +447,14 @@ class Simulation:
             region = with_slower(region, slower, self.region_settings.max_sequences)
         region = with_pocket(region, goal, self.region_settings.max_sequences)
         g = self.scenario.goal
-        return with_target(region, (g.x, g.y), g.tolerance, self.region_settings.max_sequences)
+        cap = self.region_settings.max_sequences
+        region = with_target(region, (g.x, g.y), g.tolerance, cap)
+        s = self.plant.state
+        if turn.turning(g, s.front_x, s.front_y, s.psi, self.planner.settings) is None:
+            return region
+        area = safe_area(sensed, self.region_settings)
+        subs = corridor(area, (s.front_x, s.front_y), (g.x, g.y), len(region.sub_regions))
+        return with_corridor(region, subs, (g.x, g.y), cap)
 
     def _plan(self, state: PlantState, region: SafeRegion, keep_out: KeepOut | None) -> Plan:
         previous = self.planner.previous
@@ -439,7 +476,7 @@ class Simulation:
         safe = union_test(region.sub_regions) if sequences else _nowhere
         return self.planner.plan(
             initial, sequences, self.goal, safe_region=safe, labels=labels, closed=closed,
-            room=braking_room(region), keep_out=keep_out, weights=self.weights,
+            room=braking_room(region), keep_out=keep_out, settings=self.step_settings,
         )  # fmt: skip
 
     def _execute(self, plan: Plan, on_step: Callable[[PlantState], None] | None) -> None:

@@ -63,6 +63,7 @@ TIME_GOAL_MIN_AHEAD = 30.0  # [m] a goal given only in time lies at least this f
 ROAD_END_MARGIN = 5.0  # [m] ... and at least this far before the end of the lane
 MIN_MAX_TIME = 60.0  # [s]
 APPROACH_WEIGHT = 0.01  # [planner] w_I2_approach: a goal a lane wide is passed on its line
+TURN_SPEED = 3.0  # [planner] U_turn [m/s]: street corners are taken at walking speed
 MAX_FILE_BYTES = 64 * 1024 * 1024
 
 
@@ -269,7 +270,7 @@ def _convert(
         max_time = max(MIN_MAX_TIME, math.ceil(2.0 * (t_end - t0) * cr.dt))
     max_time = float(min(max_time, LIMITS.max_time))
     name = f"{cr.scenario_id} problem {pid}"[: LIMITS.name_chars]
-    planner = (("w_I2_approach", APPROACH_WEIGHT),)
+    planner = (("U_turn", TURN_SPEED), ("w_I2_approach", APPROACH_WEIGHT))
     scenario = Scenario(
         name, start, goal, tuple(labelled.obstacles), planner=planner, max_time=max_time
     )
@@ -736,7 +737,9 @@ def _header(**k) -> str:
         f"max_time: {k['max_time']:g} s (twice the goal's latest time, at least "
         f"{MIN_MAX_TIME:g} s). LIDAR: the defaults. Planner: the defaults but "
         f"w_I2_approach = {APPROACH_WEIGHT:g}, so that the truck closes on the goal's lane "
-        'before it reaches the goal (docs/planner.md, "The final approach").',
+        'before it reaches the goal (docs/planner.md, "The final approach"), and '
+        f"U_turn = {TURN_SPEED:g}, so that it slows down for a street corner and turns round it "
+        '(docs/planner.md, "Turning at an intersection").',
     ]
     if labelled.labels and n_strips < len(labelled.labels):
         sources = []

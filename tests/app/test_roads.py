@@ -1,11 +1,13 @@
 """Converted roads in the closed loop: three-lane roads 10.5 m wide, one with a car parked in the
 truck's own lane, one empty, built with commonroad-io's API, converted by ``agv import
 commonroad`` and driven with variable speed (bench/roads.py, ``straight3_parked_own`` and
-``highway`` from 14 m/s)."""
+``highway`` from 14 m/s), and the right turn at an intersection."""
 
 from __future__ import annotations
 
+import importlib
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -114,3 +116,34 @@ def test_variable_speed_keeps_to_the_goal_lane_on_an_empty_road(tmp_path):
     # in the goal's lane, y in [-1.75, 1.75], over the last 40 m before the goal
     final = (x >= 200.0) & (x <= 240.0)
     assert final.any() and np.all(np.abs(y[final]) <= LANE / 2)
+
+
+@pytest.fixture
+def bench_roads(monkeypatch):
+    """bench/roads.py, whose road builders use commonroad-io's own API."""
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[2] / "bench"))
+    return importlib.import_module("roads")
+
+
+def test_variable_speed_turns_right_at_an_intersection(tmp_path, bench_roads):
+    """bench/roads.py's right turn: two 7 m roads crossing, kerbs of 5 m radius, the truck
+    heading north in the right lane at 7 m/s, 22 m before the kerb's curve starts, the goal
+    28 m down the cross road to the east. The kerb hides the cross road until the truck is
+    nearly in the intersection. Without the converter's ``U_turn`` the run ends `stuck` north
+    of the intersection (docs/benchmark.md, "Converted roads")."""
+    xml = bench_roads.write("right_turn", tmp_path)
+    out = tmp_path / "right_turn.toml"
+    result = agv("import", "commonroad", str(xml), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    scenario = load(out)
+    assert dict(scenario.planner)["U_turn"] > 0.0
+    sim = Simulation(scenario, "variable")
+    summary = sim.run()
+    assert summary["outcome"] == "reached"
+    assert summary["min_clearance_m"] > 0.0
+    x, y = (np.array(sim.trace.column(c)) for c in ("x", "y"))
+    # the front axle on the roads: |x| < 3.5 up to the cross road, |y| < 3.5 along it, and
+    # in the goal's lane, y in [-3.5, 0], over the last 5 m before the goal
+    assert np.all((np.abs(x) < 3.5) | (np.abs(y) < 3.5))
+    final = x >= 25.0
+    assert final.any() and np.all((y[final] > -3.5) & (y[final] < 0.0))
