@@ -39,10 +39,10 @@ from agv_core.plant.background import compile_plant_in_background
 from agv_core.plant.driver import Driver, Reference
 from agv_core.plant.params import PlantParams
 from agv_core.plant.plant import Plant, PlantInputs, PlantState
-from agv_core.regions.turn_corridor import corridor
 from agv_core.regions.processor import process, safe_area
 from agv_core.regions.sequences import direction_score, shortest_paths
 from agv_core.regions.settings import RegionSettings
+from agv_core.regions.turn_corridor import corridor
 from agv_core.regions.types import RegionSequence, SafeRegion, SubRegion
 from agv_core.sensing.dropout import fill_dropouts
 from agv_core.sensing.lidar import ObstacleSet, Scan, scan
@@ -295,8 +295,9 @@ class Simulation:
 
     @property
     def goal(self) -> Goal:
-        """The goal the planner aims at now (``planning.approach.aim``): a point one LIDAR
-        range beyond the target, the target itself once the truck has passed it."""
+        """The goal the planner aims at now (``planning.approach.aim``): a point one step
+        range (``step_settings.R_lidar``) beyond the target, the target itself once the truck
+        has passed it."""
         s = self.plant.state
         return approach.aim(self.scenario.goal, s.front_x, s.front_y, s.psi, self.step_settings)
 
