@@ -25,7 +25,11 @@ import numpy as np
 from agv_core.planning.plan import Goal
 from agv_core.planning.settings import PlannerSettings, Weights
 
-__all__ = ["aim", "on_final_approach", "weights"]
+__all__ = ["CORRIDOR_RANGE", "aim", "on_final_approach", "weights"]
+
+CORRIDOR_RANGE = 40.0  # [m]: on the final approach this near the target, the closed loop also
+# offers the corridor to it (``regions.turn_corridor``): the partition's fan of slivers round
+# the sensor puts a move across the lane off to the far end of every plan
 
 
 def on_final_approach(

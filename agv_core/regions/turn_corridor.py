@@ -2,12 +2,13 @@
 
 The paper's partition (``partition``) sweeps the safe area round the sensor, so the way round a
 street corner crosses a fan of thin sectors, one phase each. For a sharp turn
-(``planning.turn``) the closed loop also offers this corridor, 2-4 phases:
+(``planning.turn``), and near the target on the final approach (``planning.approach``), the
+closed loop also offers this corridor, 1-4 phases:
 
 1. the shortest path from the truck to the point of the safe area nearest the target, inside
-   the safe area shrunk by ``clearance`` (so it keeps off the margin lines), through the
+   the safe area shrunk by CLEARANCE (so it keeps off the margin lines), through the
    visibility graph of that area's reflex vertices;
-2. the path simplified (``simplify`` m) and cut into segments of at least ``min_length``;
+2. the path simplified (SIMPLIFY) and cut into segments of at least MIN_LENGTH;
 3. round each segment the largest rectangle inside the safe area, grown side by side by
    bisection: left, right, then forward past the segment's end (into the next segment's
    rectangle, so that consecutive ones overlap). A rectangle never reaches back past its

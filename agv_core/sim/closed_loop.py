@@ -432,8 +432,8 @@ class Simulation:
         towards the goal, if it reaches farther than all their openings (``with_pocket``);
         and, before all, the sequence into the sub-region at the target, once one lies within
         the goal's tolerance of it and no sequence passes through it (``with_target``). During
-        a sharp turn (``planning.turn``) the corridor round the corner comes first of all
-        (``with_corridor``).
+        a sharp turn (``planning.turn``), and near the target on the final approach, the
+        corridor towards the target comes first of all (``with_corridor``).
         """
         goal = (self.goal.x, self.goal.y)
         previous = self.planner.previous
@@ -451,11 +451,22 @@ class Simulation:
         cap = self.region_settings.max_sequences
         region = with_target(region, (g.x, g.y), g.tolerance, cap)
         s = self.plant.state
-        if turn.turning(g, s.front_x, s.front_y, s.psi, self.planner.settings) is None:
+        if not self._corridor_wanted(s):
             return region
         area = safe_area(sensed, self.region_settings)
         subs = corridor(area, (s.front_x, s.front_y), (g.x, g.y), len(region.sub_regions))
         return with_corridor(region, subs, (g.x, g.y), cap)
+
+    def _corridor_wanted(self, s: PlantState) -> bool:
+        """Whether to offer the corridor towards the target (``regions.turn_corridor``): during
+        a sharp turn (``planning.turn``), and on the final approach within
+        ``approach.CORRIDOR_RANGE`` of the target, where the fan of the partition puts off a
+        move across the lane to a plan's far end."""
+        g, settings = self.scenario.goal, self.planner.settings
+        if turn.turning(g, s.front_x, s.front_y, s.psi, settings) is not None:
+            return True
+        near = math.hypot(g.x - s.front_x, g.y - s.front_y) < approach.CORRIDOR_RANGE
+        return near and approach.on_final_approach(g, s.front_x, s.front_y, s.psi, settings)
 
     def _plan(self, state: PlantState, region: SafeRegion, keep_out: KeepOut | None) -> Plan:
         previous = self.planner.previous
