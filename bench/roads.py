@@ -22,10 +22,16 @@ default work budget, so the same arguments give the same table on any machine. T
 - ``urban_grid_slow``, ``right_turn_slow``, ``left_turn_slow``: the same roads, the truck
   starting at 4 m/s (``SLOW``).
 
-    .venv/bin/python bench/roads.py [--roads ...] [--modes variable constant] [--workers 1]
+``--set intersections`` runs eight intersections of other geometry instead (``INTERSECTIONS``):
+the right and left turns with kerbs of 3 and 8 m radius (3.5 m lanes) and with lanes of 3.25
+and 4 m (5 m kerbs), the truck 40 m before the crossing at 7 m/s, the goal 35 m down the cross
+road.
+
+    .venv/bin/python bench/roads.py [--set roads|intersections] [--roads ...]
+        [--modes variable constant] [--workers 1]
         [--speeds V ...] [--planner KEY=VALUE ...] [--out DIR] [--json out.json]
 
-prints one JSON line per run and the Markdown table of docs/benchmark.md, "Roads". With
+prints one JSON line per run and the Markdown table of docs/benchmark.md, "Converted roads". With
 ``--speeds`` each road runs from each of these start speeds instead of its own (the converted
 file's ``[start] speed`` replaced; U_threshold follows it), named ``road@speed``. Each
 ``--planner`` setting is added to the converted file's ``[planner]`` table (as in ``agv bench
@@ -108,12 +114,15 @@ def offset(line: np.ndarray, d: float) -> np.ndarray:
     )
 
 
-def lanes(line: np.ndarray, offsets: list[float], first_id: int) -> list[Lanelet]:
-    """One lanelet per lane, its right edge ``offsets[k]`` to the left of the centreline."""
+def lanes(
+    line: np.ndarray, offsets: list[float], first_id: int, width: float = LANE
+) -> list[Lanelet]:
+    """One lanelet per lane, ``width`` wide, its right edge ``offsets[k]`` to the left of the
+    centreline."""
     return [
         Lanelet(
-            offset(line, d + LANE),
-            offset(line, d + LANE / 2),
+            offset(line, d + width),
+            offset(line, d + width / 2),
             offset(line, d),
             first_id + k,
             lanelet_type={LaneletType.URBAN},
@@ -222,28 +231,31 @@ ARM = 50.0  # [m] each road of the intersection reaches this far from its centre
 KERB = 5.0  # [m] kerb radius at the intersection's corners
 
 
-def _intersection(name: str) -> CRScenario:
-    """Two 7 m roads crossing at the origin, each two lanes through it, and the four corners
-    rounded by a right-turn lanelet each (kerb radius 5 m)."""
+def _intersection(name: str, kerb: float = KERB, lane: float = LANE) -> CRScenario:
+    """Two roads of two ``lane``-wide lanes crossing at the origin, each two lanes through it,
+    and the four corners rounded by a right-turn lanelet each (kerb radius ``kerb``)."""
     scenario = new(name)
     ids = iter(range(1, 100))
     for k in range(4):
         psi = k * math.pi / 2
         c, s = math.cos(psi), math.sin(psi)
         line = centreline(-ARM * c, -ARM * s, psi, [("S", 2 * ARM, 0.0)])
-        scenario.add_objects(lanes(line, [-LANE], next(ids)))
-        # the right turn from the lane heading psi: from (3.5 + kerb) before the centre
-        h = LANE + KERB
-        x0, y0 = -h * c + 0.5 * LANE * s, -h * s - 0.5 * LANE * c  # the lane's centre
-        turn = centreline(x0 - 0.5 * LANE * s, y0 + 0.5 * LANE * c, psi,
-                          [("A", KERB + LANE, -math.pi / 2)])  # fmt: skip
-        scenario.add_objects(lanes(turn, [-LANE], next(ids)))
+        scenario.add_objects(lanes(line, [-lane], next(ids), lane))
+        # the right turn from the lane heading psi: from (lane + kerb) before the centre
+        h = lane + kerb
+        x0, y0 = -h * c + 0.5 * lane * s, -h * s - 0.5 * lane * c  # the lane's centre
+        turn = centreline(x0 - 0.5 * lane * s, y0 + 0.5 * lane * c, psi,
+                          [("A", kerb + lane, -math.pi / 2)])  # fmt: skip
+        scenario.add_objects(lanes(turn, [-lane], next(ids), lane))
     return scenario
 
 
-def _turn(name: str, goal: tuple[float, float, float], speed: float = 7.0):
-    scenario = _intersection(name)
-    start = (0.5 * LANE, -30.0, math.pi / 2)
+def _turn(name: str, goal: tuple[float, float, float], speed: float = 7.0,
+          kerb: float = KERB, lane: float = LANE, before: float = 30.0):  # fmt: skip
+    """The intersection, the truck from the south ``before`` m from its centre in the right
+    lane; the goal 3.5 m wide (half of it the tolerance) whatever the lanes."""
+    scenario = _intersection(name, kerb, lane)
+    start = (0.5 * lane, -before, math.pi / 2)
     return scenario, problem(start, speed, goal)
 
 
@@ -297,9 +309,36 @@ ROADS: dict[str, Callable[[], tuple[CRScenario, PlanningProblem]]] = {
 }
 
 
+def _variant(
+    side: str, kerb: float, lane: float
+) -> Callable[[], tuple[CRScenario, PlanningProblem]]:
+    """The turn to ``side`` at an intersection of another kerb radius or lane width, the
+    truck 40 m before its centre at 7 m/s, the goal 35 m down the cross road."""
+    goal = (35.0, -0.5 * lane, 0.0) if side == "right" else (-35.0, 0.5 * lane, math.pi)
+
+    def road() -> tuple[CRScenario, PlanningProblem]:
+        return _turn(f"{side.title()}Turn", goal, 7.0, kerb, lane, before=40.0)
+
+    road.__name__ = f"{side}_turn_kerb{kerb:g}_lane{lane:g}"
+    return road
+
+
+# Intersections not tuned for: kerb radius 3 and 8 m with 3.5 m lanes, lanes 3.25 and 4 m with
+# the 5 m kerb (``--set intersections``).
+INTERSECTIONS = {
+    f.__name__: f
+    for f in (
+        _variant(side, kerb, lane)
+        for kerb, lane in ((3.0, LANE), (8.0, LANE), (KERB, 3.25), (KERB, 4.0))
+        for side in ("right", "left")
+    )
+}
+SETS = {"roads": ROADS, "intersections": INTERSECTIONS}
+
+
 def write(name: str, folder: Path) -> Path:
     """The road ``name`` as CommonRoad XML in ``folder`` (commonroad-io's writer)."""
-    scenario, pp = ROADS[name]()
+    scenario, pp = {**ROADS, **INTERSECTIONS}[name]()
     path = folder / f"{name}.xml"
     CommonRoadFileWriter(scenario, PlanningProblemSet([pp]), author="bench", affiliation="agv-mpc",
                          source="bench/roads.py", tags=set(),
@@ -367,7 +406,10 @@ def table(rows: list[dict[str, object]]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--roads", nargs="+", default=list(ROADS), choices=list(ROADS))
+    parser.add_argument("--set", choices=list(SETS), default="roads",
+                        help="the roads or the intersections of other geometry")  # fmt: skip
+    parser.add_argument("--roads", nargs="+", choices=[*ROADS, *INTERSECTIONS],
+                        help="these of either set instead")  # fmt: skip
     parser.add_argument("--modes", nargs="+", default=["variable", "constant"])
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument(
@@ -399,7 +441,8 @@ def main() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
     folder = args.out and str(args.out)
     speeds = args.speeds or [None]
-    cases = [(r, m, folder, v, planner) for r in args.roads for v in speeds for m in args.modes]
+    roads = args.roads or list(SETS[args.set])
+    cases = [(r, m, folder, v, planner) for r in roads for v in speeds for m in args.modes]
     run_cases(run, cases, args.workers, table, args.json)
 
 

@@ -76,6 +76,18 @@ def _xml(path, car=CAR, length=LENGTH, goal_x=GOAL_X, speed=SPEED):
     return path
 
 
+def _converted_run(xml, out, setting: str):
+    """``agv import commonroad`` on ``xml`` (the converted file's ``[planner] setting`` on)
+    and a variable-speed run of it: its summary and the front axle's x and y."""
+    result = agv("import", "commonroad", str(xml), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    scenario = load(out)
+    assert dict(scenario.planner)[setting] > 0.0
+    sim = Simulation(scenario, "variable")
+    summary = sim.run()
+    return summary, *(np.array(sim.trace.column(c)) for c in ("x", "y"))
+
+
 def test_variable_speed_passes_a_car_parked_in_its_lane(tmp_path):
     out = tmp_path / "road.toml"
     result = agv("import", "commonroad", str(_xml(tmp_path / "road.xml")), "--out", str(out))
@@ -102,16 +114,9 @@ def test_variable_speed_keeps_to_the_goal_lane_on_an_empty_road(tmp_path):
     centre, the two lanes to its left are free: without the final approach's weight the
     truck drifts into the next lane and passes the goal 2.0 m off its centre (docs/planner.md,
     "The final approach")."""
-    out = tmp_path / "highway.toml"
     xml = _xml(tmp_path / "highway.xml", car=None, length=260.0, goal_x=240.0, speed=14.0)
-    result = agv("import", "commonroad", str(xml), "--out", str(out))
-    assert result.returncode == 0, result.stderr
-    scenario = load(out)
-    assert dict(scenario.planner)["w_I2_approach"] > 0.0
-    sim = Simulation(scenario, "variable")
-    summary = sim.run()
+    summary, x, y = _converted_run(xml, tmp_path / "highway.toml", "w_I2_approach")
     assert summary["outcome"] == "reached"
-    x, y = (np.array(sim.trace.column(c)) for c in ("x", "y"))
     assert np.all((y > -1.75) & (y < 8.75))
     # in the goal's lane, y in [-1.75, 1.75], over the last 40 m before the goal
     final = (x >= 200.0) & (x <= 240.0)
@@ -132,16 +137,9 @@ def test_variable_speed_turns_right_at_an_intersection(tmp_path, bench_roads):
     nearly in the intersection. Without the converter's ``U_turn`` the run ends `stuck` north
     of the intersection (docs/benchmark.md, "Converted roads")."""
     xml = bench_roads.write("right_turn", tmp_path)
-    out = tmp_path / "right_turn.toml"
-    result = agv("import", "commonroad", str(xml), "--out", str(out))
-    assert result.returncode == 0, result.stderr
-    scenario = load(out)
-    assert dict(scenario.planner)["U_turn"] > 0.0
-    sim = Simulation(scenario, "variable")
-    summary = sim.run()
+    summary, x, y = _converted_run(xml, tmp_path / "right_turn.toml", "U_turn")
     assert summary["outcome"] == "reached"
     assert summary["min_clearance_m"] > 0.0
-    x, y = (np.array(sim.trace.column(c)) for c in ("x", "y"))
     # the front axle on the roads: |x| < 3.5 up to the cross road, |y| < 3.5 along it, and
     # in the goal's lane, y in [-3.5, 0], over the last 5 m before the goal
     assert np.all((np.abs(x) < 3.5) | (np.abs(y) < 3.5))
