@@ -334,11 +334,12 @@ INTERSECTIONS = {
     )
 }
 SETS = {"roads": ROADS, "intersections": INTERSECTIONS}
+EVERY_ROAD = {**ROADS, **INTERSECTIONS}
 
 
 def write(name: str, folder: Path) -> Path:
     """The road ``name`` as CommonRoad XML in ``folder`` (commonroad-io's writer)."""
-    scenario, pp = {**ROADS, **INTERSECTIONS}[name]()
+    scenario, pp = EVERY_ROAD[name]()
     path = folder / f"{name}.xml"
     CommonRoadFileWriter(scenario, PlanningProblemSet([pp]), author="bench", affiliation="agv-mpc",
                          source="bench/roads.py", tags=set(),
@@ -408,7 +409,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", choices=list(SETS), default="roads",
                         help="the roads or the intersections of other geometry")  # fmt: skip
-    parser.add_argument("--roads", nargs="+", choices=[*ROADS, *INTERSECTIONS],
+    parser.add_argument("--roads", nargs="+", choices=list(EVERY_ROAD),
                         help="these of either set instead")  # fmt: skip
     parser.add_argument("--modes", nargs="+", default=["variable", "constant"])
     parser.add_argument("--workers", type=int, default=1)

@@ -78,7 +78,7 @@ def _rows_hold(sub, points: np.ndarray) -> np.ndarray:
 
 @settings(max_examples=40, deadline=None)
 @given(
-    width=st.floats(2.5, 10.0),
+    width=st.floats(2.5, 10.0),  # wider than twice CLEARANCE: some corridor always fits
     south=st.floats(15.0, 60.0),
     east=st.floats(15.0, 60.0),
     start=st.floats(0.2, 0.9),
@@ -89,9 +89,6 @@ def test_every_rectangle_lies_in_the_area_and_overlaps_the_next(width, south, ea
     h = width / 2
     truck = (lateral * width, -south * start)
     subs = corridor(area, truck, (east - 1.0, 0.0), first_index=0)
-    if width / 2 <= CLEARANCE:
-        assert subs == ()
-        return
     assert 1 <= len(subs) <= 4
     grown = area.buffer(1e-5)
     for sub in subs:
